@@ -1,0 +1,24 @@
+import numpy as np
+import pytest
+
+from ur5traj.robot import UR5, DHTable
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+def calibrated_ur5(seed: int = 7):
+    """The UR5 with its DH table perturbed by a few mm and a few tenths of a degree, the way a
+    kinematic calibration changes it; the closed form no longer applies."""
+    r = np.random.default_rng(seed)
+    dh = UR5.dh
+    return UR5.with_dh(
+        DHTable(
+            a_m=dh.a_m + r.uniform(-0.003, 0.003, 6),
+            d_m=dh.d_m + r.uniform(-0.003, 0.003, 6),
+            alpha_rad=dh.alpha_rad + np.radians(r.uniform(-0.3, 0.3, 6)),
+            theta_offset_rad=dh.theta_offset_rad + np.radians(r.uniform(-0.3, 0.3, 6)),
+        )
+    )

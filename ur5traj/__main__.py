@@ -1,0 +1,4 @@
+from ur5traj.cli import main
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,83 @@
+"""Typed errors. Each carries the data a user needs; ``str(err)`` is the one line the CLI prints."""
+
+from __future__ import annotations
+
+
+class Ur5TrajError(Exception):
+    """Base of every error the tool raises on purpose (bad input, unreachable goal, ...)."""
+
+
+class UnsupportedRobotError(Ur5TrajError):
+    """The closed-form IK was asked to solve a robot whose DH table is not of the UR family."""
+
+    def __init__(self, robot_name: str, why: str) -> None:
+        self.robot_name = robot_name
+        self.why = why
+        super().__init__(f"robot {robot_name!r}: closed-form IK needs a UR-family DH table ({why})")
+
+
+class UnreachableError(Ur5TrajError):
+    """No IK branch of a pose is feasible. ``reasons`` lists (branch, reason) for each branch."""
+
+    def __init__(self, pose: str, reasons: tuple[tuple[int, str], ...]) -> None:
+        self.pose = pose
+        self.reasons = reasons
+        detail = "; ".join(f"branch {b}: {r}" for b, r in reasons)
+        super().__init__(f"pose {pose!r} is unreachable: {detail}")
+
+
+class TaskError(Ur5TrajError):
+    """A task file is malformed. ``path`` is the dotted field path (``poses.start.xyz_m``)."""
+
+    def __init__(self, path: str, message: str, source: str = "") -> None:
+        self.path = path
+        self.message = message
+        self.source = source
+        where = f"{source}: " if source else ""
+        field = f"{path}: " if path else ""
+        super().__init__(f"{where}{field}{message}")
+
+
+class SingularPathError(Ur5TrajError):
+    """A straight-line move needs a branch switch or passes too close to a singularity."""
+
+    def __init__(self, segment: str, fraction: float, why: str) -> None:
+        self.segment = segment
+        self.fraction = fraction
+        self.why = why
+        super().__init__(
+            f"segment {segment!r}: {why} at {100.0 * fraction:.0f}% of the line; "
+            "move the waypoint or use a ptp move"
+        )
+
+
+class LimitViolationError(Ur5TrajError):
+    """A trajectory breaks a joint limit. Carries the joint, the limit kind, value and bound."""
+
+    def __init__(self, where: str, joint: int, kind: str, value: float, bound: float) -> None:
+        self.where = where
+        self.joint = joint
+        self.kind = kind
+        self.value = value
+        self.bound = bound
+        super().__init__(
+            f"{where}: joint {joint + 1} {kind} {value:.6g} exceeds its limit {bound:.6g}"
+        )
+
+
+class PlanningError(Ur5TrajError):
+    """A planner (ruckig or toppra) failed on a segment."""
+
+    def __init__(self, segment: str, why: str) -> None:
+        self.segment = segment
+        self.why = why
+        super().__init__(f"segment {segment!r}: {why}")
+
+
+class PlanFileError(Ur5TrajError):
+    """plan.json is missing, truncated, of another format or version, or inconsistent."""
+
+    def __init__(self, path: str, why: str) -> None:
+        self.path = path
+        self.why = why
+        super().__init__(f"{path}: {why}")

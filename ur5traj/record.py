@@ -1,0 +1,508 @@
+"""Rerun recordings of a plan and of a simulated run (the only module that imports rerun).
+
+Both writers stream into a temporary file next to the target, close the stream in a ``finally``
+(so the file gets its footer), and rename it onto the target only when everything was logged:
+a failed write never leaves a half file and never destroys an existing one.
+
+Every time series is sent in bulk with ``send_columns`` on the ``sim_time`` timeline (durations
+in seconds); geometry that does not move (table, capsules, waypoints, paths) is static.
+
+Entity tree (``<arm>`` is ``/world/robot``, and in a run also ``/world/reference``)::
+
+    /world                                   view coordinates (right handed, Z up)
+    /world/table                             Boxes3D, top face at table_z_m
+    /world/waypoints                         Points3D of the named tool positions, labelled
+    /world/tool_path/planned                 LineStrips3D of the planned tool point
+    <arm>                                    Transform3D T_base_link0 (static), frame-0 capsules
+    <arm>/link1                              Transform3D T_0_1(q_1) over time, frame-1 capsules
+    <arm>/link1/link2/.../link6              T_{i-1,i}(q_i) relative to the parent, capsules
+    <arm>/link1/.../link6/marker             capsule from the flange to the tool point
+    <arm>/link1/.../link6/tool               Transform3D T_flange_tool (static), tool axes
+    /plot/q_deg/<joint>                      planned q (deg)
+    /plot/qd_deg_s/<joint>                   planned qd (deg/s)
+    /plot/qdd_deg_s2/<joint>                 planned qdd (deg/s^2)
+    /events                                  TextLog: segment starts (run: marks, stops too)
+
+A run recording adds::
+
+    /world/tool_path/actual, /world/tool_path/reference   LineStrips3D of the whole run
+    /world/tool_point/actual, /world/tool_point/reference Points3D over time
+    /world/contact                           Points3D over time, only while in contact
+    /plot/joint_error_deg/<joint>            q_ref - q (deg)
+    /plot/tool_error_mm                      |p_tool - p_tool_ref| (mm)
+    /plot/torque_pct/<joint>                 100 tau / torque limit
+    /plot/contact_force_n                    marker-table normal force (N)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from ur5traj.kinematics import dh_transforms
+from ur5traj.plan import Plan
+from ur5traj.robot import RobotModel
+from ur5traj.runlog import RunLog
+from ur5traj.se3 import R_to_quat
+
+F64 = NDArray[np.float64]
+
+TIMELINE = "sim_time"
+PLAN_APPLICATION_ID = "ur5traj_plan"
+RUN_APPLICATION_ID = "ur5traj_run"
+
+ROBOT_PATH = "/world/robot"
+REFERENCE_PATH = "/world/reference"
+EVENTS_PATH = "/events"
+
+# Drawing-only sizes (not robot numbers): the table slab and the marker pen.
+_TABLE_HALF_XY_M = 0.9  # covers the UR5's 0.85 m reach around the base
+_TABLE_THICKNESS_M = 0.02
+_MARKER_RADIUS_M = 0.008
+_TOOL_AXIS_LENGTH_M = 0.06
+_WAYPOINT_RADIUS_M = 0.012
+_TOOL_POINT_RADIUS_M = 0.008
+
+_ARM_COLOR = (150, 165, 180, 255)
+_MARKER_COLOR = (30, 30, 30, 255)
+_GHOST_COLOR = (80, 160, 255, 70)
+_TABLE_COLOR = (190, 160, 120, 255)
+_PLANNED_PATH_COLOR = (80, 160, 255, 255)
+_ACTUAL_PATH_COLOR = (255, 120, 40, 255)
+_WAYPOINT_COLOR = (230, 60, 60, 255)
+_CONTACT_COLOR = (255, 0, 160, 255)
+# One colour per joint (matplotlib's tab10), the same in every plot.
+_JOINT_COLORS = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+)
+
+# TextLog levels (rerun's TextLogLevel strings) by run event kind; anything else is INFO.
+_EVENT_LEVELS = {"stop": "ERROR", "interrupt": "WARN"}
+
+
+def link_paths(root: str) -> tuple[str, ...]:
+    """Entity paths of DH frames 0..6 under ``root``: ``root``, ``root/link1``, ...,
+    ``root/link1/.../link6`` (7 entries)."""
+    out = [root]
+    for i in range(1, 7):
+        out.append(f"{out[-1]}/link{i}")
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+
+
+def write_plan_recording(
+    path: str | os.PathLike[str],
+    plan: Plan,
+    *,
+    table_z_m: float,
+    recording_id: str | None = None,
+) -> None:
+    """Write ``plan`` as a Rerun recording at ``path`` (atomically)."""
+    with _atomic_recording(path, PLAN_APPLICATION_ID, recording_id, _plan_blueprint()) as rec:
+        rec.send_recording_name("ur5traj plan")
+        _log_plan(rec, plan, table_z_m=table_z_m)
+
+
+def write_run_recording(
+    path: str | os.PathLike[str],
+    plan: Plan,
+    run: RunLog,
+    *,
+    table_z_m: float,
+    recording_id: str | None = None,
+) -> None:
+    """Write the executed ``run`` of ``plan`` as a Rerun recording at ``path`` (atomically).
+
+    Contains everything of the plan recording, with ``/world/robot`` driven by the measured
+    joints and a translucent ghost of the reference under ``/world/reference``."""
+    with _atomic_recording(path, RUN_APPLICATION_ID, recording_id, _run_blueprint()) as rec:
+        rec.send_recording_name(f"ur5traj run ({run.controller}, {run.mode})")
+        _log_plan(rec, plan, table_z_m=table_z_m, drive_robot=False)
+        _log_run(rec, plan, run)
+
+
+# --------------------------------------------------------------------------------------------
+# File handling
+
+
+@contextlib.contextmanager
+def _atomic_recording(
+    path: str | os.PathLike[str],
+    application_id: str,
+    recording_id: str | None,
+    blueprint: rrb.Blueprint,
+) -> Iterator[rr.RecordingStream]:
+    final = os.fspath(path)
+    tmp = f"{final}.tmp-{secrets.token_hex(4)}"
+    done = False
+    try:
+        rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        try:
+            rec.save(tmp, default_blueprint=blueprint)
+            yield rec
+        finally:
+            # Flush and close the file sink so it gets its footer, even on an error.
+            rec.flush()
+            rec.disconnect()
+        os.replace(tmp, final)
+        done = True
+    finally:
+        if not done:
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(tmp)
+
+
+# --------------------------------------------------------------------------------------------
+# Blueprints
+
+
+def _plan_plots() -> list[rrb.TimeSeriesView]:
+    return [
+        rrb.TimeSeriesView(origin="/plot/q_deg", name="q (deg)"),
+        rrb.TimeSeriesView(origin="/plot/qd_deg_s", name="qd (deg/s)"),
+        rrb.TimeSeriesView(origin="/plot/qdd_deg_s2", name="qdd (deg/s²)"),
+    ]
+
+
+def _plan_blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="/world", name="UR5 plan"),
+                rrb.Vertical(*_plan_plots()),
+                column_shares=[3, 2],
+            ),
+            rrb.TextLogView(origin=EVENTS_PATH, name="events"),
+            row_shares=[4, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _run_blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="/world", name="UR5 run (blue ghost: reference)"),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/plot/joint_error_deg", name="joint error (deg)"),
+                    rrb.TimeSeriesView(origin="/plot/tool_error_mm", name="tool error (mm)"),
+                    rrb.TimeSeriesView(origin="/plot/torque_pct", name="torque (% of limit)"),
+                    rrb.TimeSeriesView(origin="/plot/contact_force_n", name="contact force (N)"),
+                ),
+                column_shares=[3, 2],
+            ),
+            rrb.Horizontal(
+                rrb.Tabs(*_plan_plots()),
+                rrb.TextLogView(origin=EVENTS_PATH, name="events"),
+                column_shares=[3, 2],
+            ),
+            row_shares=[3, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Content
+
+
+def _log_plan(
+    rec: rr.RecordingStream, plan: Plan, *, table_z_m: float, drive_robot: bool = True
+) -> None:
+    robot = plan.robot
+    traj = plan.trajectory
+    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_table(rec, table_z_m)
+    _log_waypoints(rec, plan)
+    tool_path = plan.T_base_tool_ref[:, :3, 3]
+    rec.log(
+        "/world/tool_path/planned",
+        rr.LineStrips3D([tool_path], colors=[_PLANNED_PATH_COLOR], radii=0.002),
+        static=True,
+    )
+    if drive_robot:
+        _log_arm(rec, ROBOT_PATH, robot, color=_ARM_COLOR)
+        _send_arm_motion(rec, ROBOT_PATH, robot, traj.t_s, traj.q_rad)
+    names = robot.joint_names
+    _send_joint_series(rec, "/plot/q_deg", names, traj.t_s, np.degrees(traj.q_rad))
+    _send_joint_series(rec, "/plot/qd_deg_s", names, traj.t_s, np.degrees(traj.qd_rad_s))
+    _send_joint_series(rec, "/plot/qdd_deg_s2", names, traj.t_s, np.degrees(traj.qdd_rad_s2))
+    if drive_robot:
+        texts = [f"{s.from_pose}->{s.to_pose} ({s.kind}, {s.duration_s:.2f} s)" for s in plan.segments]
+        _send_events(rec, [s.t_start_s for s in plan.segments], texts, ["INFO"] * len(texts))
+
+
+def _log_run(rec: rr.RecordingStream, plan: Plan, run: RunLog) -> None:
+    robot = plan.robot
+    t = run.t_s
+    names = robot.joint_names
+
+    _log_arm(rec, ROBOT_PATH, robot, color=_ARM_COLOR)
+    _send_arm_motion(rec, ROBOT_PATH, robot, t, run.q_rad)
+    _log_arm(rec, REFERENCE_PATH, robot, color=_GHOST_COLOR, ghost=True)
+    _send_arm_motion(rec, REFERENCE_PATH, robot, t, run.q_ref_rad)
+
+    p_act = run.T_base_tool[:, :3, 3]
+    p_ref = run.T_base_tool_ref[:, :3, 3]
+    rec.log(
+        "/world/tool_path/actual",
+        rr.LineStrips3D([p_act], colors=[_ACTUAL_PATH_COLOR], radii=0.002),
+        static=True,
+    )
+    rec.log(
+        "/world/tool_path/reference",
+        rr.LineStrips3D([p_ref], colors=[_GHOST_COLOR[:3] + (160,)], radii=0.0015),
+        static=True,
+    )
+    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    for name, p, color in (
+        ("actual", p_act, _ACTUAL_PATH_COLOR),
+        ("reference", p_ref, _GHOST_COLOR[:3] + (255,)),
+    ):
+        entity = f"/world/tool_point/{name}"
+        rec.log(entity, rr.Points3D.from_fields(colors=[color], radii=_TOOL_POINT_RADIUS_M), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Points3D.columns(positions=p))
+
+    # Contact point: one point in the rows with contact, none in the others.
+    in_contact = np.all(np.isfinite(run.contact_point_m), axis=-1) & (run.contact_force_n > 0.0)
+    if np.any(in_contact):
+        rec.log(
+            "/world/contact",
+            rr.Points3D.from_fields(colors=[_CONTACT_COLOR], radii=0.006),
+            static=True,
+        )
+        rec.send_columns(
+            "/world/contact",
+            indexes=times,
+            columns=rr.Points3D.columns(positions=run.contact_point_m[in_contact]).partition(
+                in_contact.astype(np.int32)
+            ),
+        )
+
+    _send_joint_series(
+        rec, "/plot/joint_error_deg", names, t, np.degrees(run.q_ref_rad - run.q_rad)
+    )
+    _send_scalar(rec, "/plot/tool_error_mm", t, 1000.0 * run.tool_error_m, "tool error", (214, 39, 40))
+    _send_joint_series(
+        rec, "/plot/torque_pct", names, t, 100.0 * run.tau_nm / run.torque_limit_nm
+    )
+    _send_scalar(
+        rec, "/plot/contact_force_n", t, run.contact_force_n, "contact force", (44, 160, 44)
+    )
+
+    # Events: the plan's segment starts are in run.events already (the simulator logs them).
+    ev_t = [e.t_s for e in run.events]
+    ev_text = [e.text for e in run.events]
+    ev_level = [_EVENT_LEVELS.get(e.kind, "INFO") for e in run.events]
+    kinds = {e.kind for e in run.events}
+    if run.stop is not None and "stop" not in kinds:
+        ev_t.append(run.stop.t_s)
+        ev_text.append(f"protective stop ({run.stop.reason}): {run.stop.detail}")
+        ev_level.append("ERROR")
+    if run.interrupted and "interrupt" not in kinds:
+        ev_t.append(float(t[-1]))
+        ev_text.append("run interrupted")
+        ev_level.append("WARN")
+    _send_events(rec, ev_t, ev_text, ev_level)
+
+
+def _log_table(rec: rr.RecordingStream, table_z_m: float) -> None:
+    h = _TABLE_THICKNESS_M / 2.0
+    rec.log(
+        "/world/table",
+        rr.Boxes3D(
+            centers=[[0.0, 0.0, table_z_m - h]],
+            half_sizes=[[_TABLE_HALF_XY_M, _TABLE_HALF_XY_M, h]],
+            colors=[_TABLE_COLOR],
+            fill_mode=rr.components.FillMode.Solid,
+        ),
+        static=True,
+    )
+
+
+def _log_waypoints(rec: rr.RecordingStream, plan: Plan) -> None:
+    if not plan.poses:
+        return
+    names = list(plan.poses)
+    positions = np.array([plan.poses[n].T_base_tool[:3, 3] for n in names])
+    rec.log(
+        "/world/waypoints",
+        rr.Points3D(
+            positions,
+            labels=names,
+            colors=[_WAYPOINT_COLOR],
+            radii=_WAYPOINT_RADIUS_M,
+            show_labels=True,
+        ),
+        static=True,
+    )
+
+
+def _z_to(d: F64) -> F64:
+    """Quaternions (xyzw) (K, 4) rotating +Z onto the unit directions ``d`` (K, 3)."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s = np.linalg.norm(axis, axis=-1)
+    c = d @ z
+    angle = np.arctan2(s, c)
+    # Parallel or antiparallel to +Z: any axis perpendicular to Z works (x).
+    axis = np.where(s[:, None] > 1e-12, axis / np.where(s > 1e-12, s, 1.0)[:, None], [1.0, 0.0, 0.0])
+    return np.concatenate([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)[:, None]], axis=-1)
+
+
+def _capsules(p0: F64, p1: F64, radii: F64, color: Sequence[int], ghost: bool) -> rr.Capsules3D:
+    """Capsules3D for segments p0 -> p1 (K, 3) in one frame (rerun's capsules run along +Z)."""
+    seg = p1 - p0
+    length = np.linalg.norm(seg, axis=-1)
+    d = seg / np.where(length > 0.0, length, 1.0)[:, None]
+    d[length == 0.0] = (0.0, 0.0, 1.0)
+    fill = (
+        rr.components.FillMode.TransparentFillMajorWireframe
+        if ghost
+        else rr.components.FillMode.Solid
+    )
+    return rr.Capsules3D(
+        lengths=length,
+        radii=radii,
+        translations=p0,
+        quaternions=_z_to(d),
+        colors=[tuple(color)],
+        fill_mode=fill,
+    )
+
+
+def _log_arm(
+    rec: rr.RecordingStream,
+    root: str,
+    robot: RobotModel,
+    *,
+    color: Sequence[int],
+    ghost: bool = False,
+) -> None:
+    """Static part of an arm: the base transform, each DH frame's capsules, marker and tool."""
+    paths = link_paths(root)
+    T0 = robot.T_base_link0
+    rec.log(
+        root,
+        rr.Transform3D(translation=T0[:3, 3], quaternion=R_to_quat(T0[:3, :3])),
+        static=True,
+    )
+    for frame, entity in enumerate(paths):
+        caps = [c for c in robot.capsules if c.frame == frame]
+        if caps:
+            rec.log(
+                entity,
+                _capsules(
+                    np.array([c.p0_m for c in caps]),
+                    np.array([c.p1_m for c in caps]),
+                    np.array([c.radius_m for c in caps]),
+                    color,
+                    ghost,
+                ),
+                static=True,
+            )
+    flange = paths[6]
+    T_ft = robot.T_flange_tool
+    if np.linalg.norm(T_ft[:3, 3]) > 0.0:
+        marker_color = color if ghost else _MARKER_COLOR
+        rec.log(
+            f"{flange}/marker",
+            _capsules(
+                np.zeros((1, 3)), T_ft[None, :3, 3], np.array([_MARKER_RADIUS_M]), marker_color, ghost
+            ),
+            static=True,
+        )
+    rec.log(
+        f"{flange}/tool",
+        rr.Transform3D(translation=T_ft[:3, 3], quaternion=R_to_quat(T_ft[:3, :3])),
+        rr.TransformAxes3D(axis_length=_TOOL_AXIS_LENGTH_M),
+        static=True,
+    )
+
+
+def _send_arm_motion(
+    rec: rr.RecordingStream, root: str, robot: RobotModel, t_s: F64, q_rad: F64
+) -> None:
+    """Each link's DH transform relative to its parent, one row per sample."""
+    A = dh_transforms(robot, q_rad)  # (N, 6, 4, 4)
+    quat = R_to_quat(A[..., :3, :3])  # (N, 6, 4)
+    times = [rr.TimeColumn(TIMELINE, duration=t_s)]
+    for i, entity in enumerate(link_paths(root)[1:]):
+        rec.send_columns(
+            entity,
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=A[:, i, :3, 3], quaternion=quat[:, i]),
+        )
+
+
+def _send_scalar(
+    rec: rr.RecordingStream,
+    entity: str,
+    t_s: F64,
+    values: F64,
+    name: str,
+    color: Sequence[int],
+) -> None:
+    rec.log(entity, rr.SeriesLines(names=name, colors=[tuple(color)]), static=True)
+    rec.send_columns(
+        entity,
+        indexes=[rr.TimeColumn(TIMELINE, duration=t_s)],
+        columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)),
+    )
+
+
+def _send_joint_series(
+    rec: rr.RecordingStream,
+    root: str,
+    joint_names: Sequence[str],
+    t_s: F64,
+    values: F64,
+) -> None:
+    """One scalar series per joint, ``root/<joint>``, from ``values`` (N, 6)."""
+    for j, name in enumerate(joint_names):
+        _send_scalar(rec, f"{root}/{name}", t_s, values[:, j], name, _JOINT_COLORS[j % 6])
+
+
+def _send_events(
+    rec: rr.RecordingStream,
+    t_s: Sequence[float],
+    texts: Sequence[str],
+    levels: Sequence[str],
+) -> None:
+    if not texts:
+        return
+    order = np.argsort(np.asarray(t_s, dtype=np.float64), kind="stable")
+    rec.send_columns(
+        EVENTS_PATH,
+        indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(t_s, dtype=np.float64)[order])],
+        columns=rr.TextLog.columns(
+            text=[texts[i] for i in order], level=[levels[i] for i in order]
+        ),
+    )
+
+
+__all__ = [
+    "write_plan_recording",
+    "write_run_recording",
+    "link_paths",
+    "TIMELINE",
+    "ROBOT_PATH",
+    "REFERENCE_PATH",
+    "EVENTS_PATH",
+]

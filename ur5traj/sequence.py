@@ -1,0 +1,102 @@
+"""Task -> the ordered list of moves (pure: no YAML, no I/O).
+
+The default is the place-and-mark sequence of seeds/001 Figure 1: an optional gesture (home ->
+gesture -> home), then for start and then target: ptp down to the hover point above it, a
+straight line down to it, the line back up, ptp home. An explicit ``task.sequence`` runs its
+steps in order from home. Pose names ``start_hover``, ``target_hover`` and ``gesture`` are
+derived by the planner (:func:`derived_pose_names`); every other name is a pose of the task.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ur5traj.errors import TaskError
+
+if TYPE_CHECKING:
+    from ur5traj.task import Task
+
+KINDS = ("ptp", "lin")
+HOME = "home"
+
+
+@dataclass(frozen=True)
+class Move:
+    """One motion: ``kind`` "ptp" (joint space) or "lin" (straight tool line) from the pose named
+    ``from_pose`` to ``to_pose``. ``name`` is ``"from->to"``, with ``#2``, ``#3`` appended when the
+    same pair repeats in one sequence, so move names are unique."""
+
+    kind: str
+    from_pose: str
+    to_pose: str
+    name: str
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"Move kind must be one of {KINDS}, got {self.kind!r}")
+
+
+def _default_steps(task: Task) -> list[tuple[str, str]]:
+    steps: list[tuple[str, str]] = []
+    if task.gesture is not None:
+        steps += [("ptp", "gesture"), ("ptp", HOME)]
+    for goal in ("start", "target"):
+        hover = f"{goal}_hover"
+        steps += [("ptp", hover), ("lin", goal), ("lin", hover), ("ptp", HOME)]
+    return steps
+
+
+def build_sequence(task: Task) -> tuple[Move, ...]:
+    """The moves of ``task``, in order; the first starts at home, each starts where the previous
+    one ended.
+
+    Raises :class:`TaskError` at ``sequence[i]`` for a ``lin`` step to the pose the arm is
+    already at (a zero-length line). A ``ptp`` to the same pose is kept (it takes no time)."""
+    explicit = task.sequence is not None
+    steps = (
+        [(s.kind, s.pose) for s in task.sequence] if task.sequence is not None else _default_steps(task)
+    )
+    moves: list[Move] = []
+    seen: dict[str, int] = {}
+    current = HOME
+    for i, (kind, pose) in enumerate(steps):
+        if kind not in KINDS:
+            raise TaskError(f"sequence[{i}]", f"unknown move kind {kind!r}; use ptp or lin", task.source)
+        if kind == "lin" and pose == current:
+            where = f"sequence[{i}]" if explicit else "sequence"
+            raise TaskError(
+                where,
+                f"lin from {current!r} to itself is a zero-length line; remove the step",
+                task.source,
+            )
+        base = f"{current}->{pose}"
+        seen[base] = seen.get(base, 0) + 1
+        name = base if seen[base] == 1 else f"{base}#{seen[base]}"
+        moves.append(Move(kind, current, pose, name))
+        current = pose
+    return tuple(moves)
+
+
+def derived_pose_names(task: Task) -> tuple[str, ...]:
+    """The derived poses the planner must compute for ``task``'s sequence.
+
+    For place-and-mark: ``("start_hover", "target_hover")`` plus ``"gesture"`` when the task has
+    a gesture. For an explicit sequence: those of the three that its steps name, in that order."""
+    names = ["start_hover", "target_hover"] + (["gesture"] if task.gesture is not None else [])
+    if task.sequence is None:
+        return tuple(names)
+    used = {s.pose for s in task.sequence}
+    return tuple(n for n in names if n in used)
+
+
+def pose_names_used(task: Task) -> tuple[str, ...]:
+    """Every pose name the moves touch (given or derived), in order of first use, home first."""
+    out = [HOME]
+    for m in build_sequence(task):
+        if m.to_pose not in out:
+            out.append(m.to_pose)
+    return tuple(out)
+
+
+__all__ = ["Move", "build_sequence", "derived_pose_names", "pose_names_used"]
