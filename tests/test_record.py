@@ -171,7 +171,9 @@ def plan_rrd(plan: Plan, tmp_path_factory: pytest.TempPathFactory) -> Path:
 # Plan recording
 
 
-def test_joint_series_are_the_planned_values_at_the_planned_times(plan: Plan, plan_rrd: Path) -> None:
+def test_joint_series_are_the_planned_values_at_the_planned_times(
+    plan: Plan, plan_rrd: Path
+) -> None:
     traj = plan.trajectory
     for quantity, values in (
         ("q_deg", np.degrees(traj.q_rad)),
@@ -314,7 +316,8 @@ def test_run_recording_errors_torques_and_stop(plan: Plan, tmp_path: Path) -> No
     np.testing.assert_allclose(scalars(tool), expected_mm, rtol=1e-9, atol=1e-9)
 
     err = read(path, "/plot/joint_error_deg/elbow")
-    np.testing.assert_allclose(scalars(err), np.degrees(run.q_ref_rad[:, 2] - run.q_rad[:, 2]), atol=1e-9)
+    expected_deg = np.degrees(run.q_ref_rad[:, 2] - run.q_rad[:, 2])
+    np.testing.assert_allclose(scalars(err), expected_deg, atol=1e-9)
     torque = read(path, "/plot/torque_pct/shoulder_lift")
     np.testing.assert_allclose(scalars(torque), 100.0 * run.tau_nm[:, 1] / 150.0, atol=1e-9)
     force = read(path, "/plot/contact_force_n")
@@ -322,7 +325,8 @@ def test_run_recording_errors_torques_and_stop(plan: Plan, tmp_path: Path) -> No
 
     # Contact points appear only in the rows with contact.
     contact = read(path, "/world/contact")
-    per_row = [len(r) if r is not None else 0 for r in contact.column("Points3D:positions").to_pylist()]
+    rows = contact.column("Points3D:positions").to_pylist()
+    per_row = [len(r) if r is not None else 0 for r in rows]
     in_contact = run.contact_force_n > 0
     assert sum(per_row) == int(in_contact.sum()) > 0
     with_point = times_s(contact)[np.array(per_row) == 1]

@@ -200,3 +200,78 @@ def ik(
             click.echo("no feasible branch", err=True)
     if choice is None:
         sys.exit(EXIT_BAD_INPUT)
+
+
+def _segment_rows(plan: Any) -> list[dict[str, Any]]:
+    from ur5traj.kinematics import jacobian_base
+
+    tr = plan.trajectory
+    J = jacobian_base(plan.robot, tr.q_rad)
+    tool_speed = np.linalg.norm(np.einsum("nij,nj->ni", J[:, :3, :], tr.qd_rad_s), axis=-1)
+    rows = []
+    for s in plan.segments:
+        sl = slice(s.i_start, s.i_end + 1)
+        ratio = np.max(np.abs(tr.qd_rad_s[sl]) / plan.limits.velocity_rad_s, axis=0)
+        j = int(np.argmax(ratio))
+        rows.append(
+            {
+                "name": s.name,
+                "kind": s.kind,
+                "duration_s": s.duration_s,
+                "peak_joint_speed_pct": 100.0 * float(ratio[j]),
+                "peak_joint": j + 1,
+                "peak_tool_speed_m_s": float(np.max(tool_speed[sl])),
+            }
+        )
+    return rows
+
+
+@main.command()
+@click.argument("task_file", metavar="TASK", type=click.Path(dir_okay=True, path_type=str))
+@click.option("-o", "--out", "out_dir", default="out", show_default=True,
+              type=click.Path(file_okay=False, path_type=str), help="Output directory.")
+@click.option("--json", "as_json", is_flag=True, help="Print the segment table as JSON.")
+@click.option("--no-record", is_flag=True, help="Do not write plan.rrd.")
+def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
+    """Plan a YAML task: IK for every waypoint, ruckig joint moves, toppra straight lines.
+
+    Writes OUT/plan.json (the timed trajectory, read by `execute`) and OUT/plan.rrd (open it
+    with `rerun OUT/plan.rrd`). Nothing is written if the task cannot be planned.
+
+    \b
+    Example:
+      ur5traj plan tasks/place_and_mark.yaml
+      ur5traj plan tasks/square.yaml -o out/square --no-record
+    """
+    from pathlib import Path
+
+    from ur5traj.plan import build_plan
+    from ur5traj.planfile import save_plan
+    from ur5traj.task import load_task
+
+    task = load_task(task_file)
+    p = build_plan(task)
+    rows = _segment_rows(p)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if not no_record:
+        from ur5traj.record import write_plan_recording
+
+        write_plan_recording(out / "plan.rrd", p, table_z_m=task.table_z_m)
+        written.append(str(out / "plan.rrd"))
+    save_plan(p, out / "plan.json")
+    written.insert(0, str(out / "plan.json"))
+    if as_json:
+        click.echo(json.dumps({"task": task.name, "cycle_time_s": p.duration_s,
+                               "segments": rows, "files": written}))
+        return
+    click.echo(f"task {task.name!r}: {len(p.segments)} segments, {len(p.trajectory)} samples at "
+               f"{task.control_rate_hz:g} Hz")
+    click.echo(f"{'segment':28} {'kind':4} {'duration s':>10} {'peak joint speed':>18} {'peak tool m/s':>13}")
+    for r in rows:
+        peak = f"{r['peak_joint_speed_pct']:5.1f}% (j{r['peak_joint']})"
+        click.echo(f"{r['name']:28} {r['kind']:4} {r['duration_s']:10.3f} {peak:>18} {r['peak_tool_speed_m_s']:13.3f}")
+    click.echo(f"cycle time: {p.duration_s:.3f} s")
+    for w in written:
+        click.echo(f"wrote {w}")

@@ -105,3 +105,131 @@ class Plan:
             if seg.i_start <= i:
                 return seg
         return self.segments[0]
+
+
+# ----------------------------------------------------------------------------- build_plan
+
+# Hover and derived poses.
+GESTURE = "gesture"
+
+
+def _hover(T: F64, hover_m: float) -> F64:
+    out = T.copy()
+    out[2, 3] += hover_m
+    return out
+
+
+def _uses_lin_from(moves: tuple, name: str) -> str | None:  # type: ignore[type-arg]
+    """The pose a lin move leaves ``name`` for, if any (its branch must continue)."""
+    for m in moves:
+        if m.kind == "lin" and m.from_pose == name:
+            return str(m.to_pose)
+    return None
+
+
+def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]:  # type: ignore[no-untyped-def,type-arg]
+    """Joint configuration and tool pose of every pose the moves visit, IK seeded by the
+    previously visited waypoint so the arm stays on one branch where it can."""
+    from ur5traj.ik import solve_and_choose
+    from ur5traj.kinematics import fk
+
+    specs = dict(task.poses)
+    out: dict[str, NamedPose] = {}
+
+    def given_T(name: str) -> F64 | None:
+        if name in ("start_hover", "target_hover"):
+            base = name[: -len("_hover")]
+            T = given_T(base)
+            return None if T is None else _hover(T, task.hover_m)
+        spec = specs.get(name)
+        if spec is None:
+            return None
+        if spec.T_base_tool is not None:
+            return np.asarray(spec.T_base_tool, dtype=np.float64)
+        return fk(robot, np.asarray(spec.joints_rad, dtype=np.float64))
+
+    def resolve(name: str, q_prev: F64) -> NamedPose:
+        spec = specs.get(name)
+        if spec is not None and spec.joints_rad is not None:
+            q = np.asarray(spec.joints_rad, dtype=np.float64)
+            return NamedPose(name, q, fk(robot, q), -1)
+        T = given_T(name)
+        if T is None:
+            raise KeyError(name)
+        # Seed: a taught pose this one leads to on a line fixes the branch to stay on.
+        seed = q_prev
+        nxt = _uses_lin_from(moves, name)
+        if nxt is not None:
+            nspec = specs.get(nxt)
+            if nspec is not None and nspec.joints_rad is not None:
+                seed = np.asarray(nspec.joints_rad, dtype=np.float64)
+        choice = solve_and_choose(robot, T, seed, table_z_m=task.table_z_m, pose_name=name)
+        return NamedPose(name, choice.q, T, choice.branch, choice.rejected)
+
+    home = resolve("home", np.zeros(6))
+    out["home"] = home
+    q_prev = home.q_rad
+    for m in moves:
+        name = m.to_pose
+        if name == GESTURE or name in out:
+            q_prev = out[name].q_rad if name in out else q_prev
+            continue
+        out[name] = resolve(name, q_prev)
+        q_prev = out[name].q_rad
+    if task.gesture is not None:
+        toward = out.get(task.gesture.toward) or resolve(task.gesture.toward, home.q_rad)
+        q_g = home.q_rad + task.gesture.fraction * (toward.q_rad - home.q_rad)
+        out[GESTURE] = NamedPose(GESTURE, q_g, fk(robot, q_g), -1)
+    return out
+
+
+def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
+    """Plan the task: waypoint IK, ruckig joint moves, toppra lines, one sampled trajectory."""
+    from ur5traj.ik import solve_analytic, ur_family_mismatch
+    from ur5traj.kinematics import fk
+    from ur5traj.lin import plan_lin
+    from ur5traj.ptp import plan_ptp
+    from ur5traj.sequence import build_sequence
+
+    robot = task.robot()
+    limits = robot.limits.scaled(task.speed_scale)
+    dt = 1.0 / task.control_rate_hz
+    moves = build_sequence(task)
+    poses = resolve_poses(task, robot, moves)
+
+    q = poses["home"].q_rad.copy()
+    t_parts, q_parts, qd_parts, qdd_parts = [], [], [], []
+    segments: list[Segment] = []
+    i0, t0 = 0, 0.0
+    for m in moves:
+        target = poses[m.to_pose]
+        if m.kind == "ptp":
+            s = plan_ptp(q, target.q_rad, limits, dt, name=m.name)
+        else:
+            T_a = fk(robot, q)
+            s = plan_lin(robot, T_a, target.T_base_tool, q, limits, dt,
+                         tool_speed_m_s=task.tool_speed_m_s, name=m.name)
+        skip = 1 if segments else 0
+        t_parts.append(s.t_s[skip:] + t0)
+        q_parts.append(s.q_rad[skip:])
+        qd_parts.append(s.qd_rad_s[skip:])
+        qdd_parts.append(s.qdd_rad_s2[skip:])
+        n = s.t_s.shape[0]
+        i1 = i0 + n - 1
+        t1 = t0 + float(s.t_s[-1])
+        branch = target.branch
+        if m.kind == "lin" and not ur_family_mismatch(robot):
+            S = solve_analytic(robot, fk(robot, s.q_rad[-1]))
+            d = np.max(np.abs(np.angle(np.exp(1j * (np.nan_to_num(S, nan=1e3) - s.q_rad[-1])))), axis=-1)
+            branch = int(np.argmin(d))
+        segments.append(Segment(m.name, m.kind, m.from_pose, m.to_pose, t0, t1, i0, i1, branch))
+        q = s.q_rad[-1].copy()
+        i0, t0 = i1, t1
+    traj = Trajectory(
+        dt_s=dt,
+        t_s=np.concatenate(t_parts),
+        q_rad=np.concatenate(q_parts),
+        qd_rad_s=np.concatenate(qd_parts),
+        qdd_rad_s2=np.concatenate(qdd_parts),
+    )
+    return Plan(task, robot, limits, poses, tuple(segments), traj)

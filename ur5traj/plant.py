@@ -42,6 +42,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ur5traj.errors import Ur5TrajError
 from ur5traj.robot import RobotModel
 
 F64 = NDArray[np.float64]
@@ -246,3 +247,395 @@ def build_mjcf(
     add("  </actuator>")
     add("</mujoco>")
     return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- errors
+
+
+class PlantConfigError(Ur5TrajError, ValueError):
+    """A Plant was configured or commanded with a bad value (``field``, ``value``)."""
+
+    def __init__(self, field: str, value: object, why: str) -> None:
+        self.field = field
+        self.value = value
+        self.why = why
+        super().__init__(f"plant {field} = {value!r}: {why}")
+
+
+def _vec6(name: str, v: ArrayLike) -> F64:
+    arr = np.asarray(v, dtype=np.float64)
+    if arr.shape != (6,):
+        raise PlantConfigError(name, arr.shape, "expected 6 values")
+    if not np.all(np.isfinite(arr)):
+        raise PlantConfigError(name, arr.tolist(), "expected finite values")
+    return arr
+
+
+# ----------------------------------------------------------------------------- servo gains
+
+
+@dataclass(frozen=True, eq=False)
+class ServoGains:
+    """Per-joint PD gains of the firmware joint servo: ``kp_nm_rad`` (6,), ``kd_nm_s_rad`` (6,)."""
+
+    kp_nm_rad: F64
+    kd_nm_s_rad: F64
+
+    def __post_init__(self) -> None:
+        for name in ("kp_nm_rad", "kd_nm_s_rad"):
+            arr = _vec6(name, getattr(self, name)).copy()
+            if np.any(arr < 0.0):
+                raise PlantConfigError(name, arr.tolist(), "gains must be >= 0")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+
+def _nominal_model(robot: RobotModel, *, table_z_m: float, physics_dt_s: float) -> mujoco.MjModel:
+    model = mujoco.MjModel.from_xml_string(
+        build_mjcf(robot, table_z_m=table_z_m, physics_dt_s=physics_dt_s)
+    )
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    return model
+
+
+# Samples of joints 2..6 used to find each joint's lightest inertia (M_ii depends only on the
+# joints after i). Fixed seed: the default gains are a deterministic function of the robot.
+_GAIN_SAMPLES = 1000
+_GAIN_SEED = 20260101
+
+
+def design_inertia_kg_m2(robot: RobotModel) -> F64:
+    """Each joint's smallest diagonal mass-matrix entry ``M_ii`` (armature included) over the
+    workspace (6,): the minimum over a fixed, seeded sample of 1000 configurations plus the
+    gain configuration and the upright arm. The payload is not included (it only adds inertia).
+    """
+    model = _nominal_model(robot, table_z_m=0.0, physics_dt_s=0.001)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(_GAIN_SEED)
+    qs = rng.uniform(-np.pi, np.pi, size=(_GAIN_SAMPLES, 6))
+    extra = np.array([GAIN_CONFIGURATION_RAD, [0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]])
+    out = np.full(6, np.inf)
+    M = np.zeros((6, 6))
+    for q in np.vstack([qs, extra]):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_makeM(model, data)
+        mujoco.mj_fullM(model, data, M)
+        out = np.minimum(out, np.diag(M))
+    return out
+
+
+def default_gains(
+    robot: RobotModel,
+    *,
+    bandwidth_hz: float = SERVO_BANDWIDTH_HZ,
+    damping_ratio: float = 1.0,
+) -> ServoGains:
+    """Fixed PD gains: each joint critically damped at ``bandwidth_hz`` on its LIGHTEST inertia.
+
+    ``kp = J w^2``, ``kd = 2 zeta J w`` with ``w = 2 pi bandwidth_hz`` and ``J`` from
+    :func:`design_inertia_kg_m2`. Why the lightest and not a typical posture: the servo's PD
+    torque is computed from the measured state once per physics step (explicit in time), so a
+    fixed gain tuned on a heavy posture becomes too fast where the inertia is small (for the UR5
+    the base's M_11 runs from 0.27 kg m^2 with the arm upright to 3.8 kg m^2 stretched). Gains
+    tuned on the typical pen-down posture at 25-30 Hz, critically damped, go unstable at 1 kHz
+    with the arm upright; tuned on the lightest inertia at 30 Hz the loop is stable everywhere
+    sampled up to ~45 Hz (1.5x margin in bandwidth). Where the arm is heavier the loop is
+    slower and more under-damped: at the pen-down home posture the UR5's joints run at about
+    16, 17, 25, 29, 30, 30 Hz.
+    """
+    if not bandwidth_hz > 0.0:
+        raise PlantConfigError("bandwidth_hz", bandwidth_hz, "must be > 0")
+    if not damping_ratio >= 0.0:
+        raise PlantConfigError("damping_ratio", damping_ratio, "must be >= 0")
+    J = design_inertia_kg_m2(robot)
+    w = 2.0 * np.pi * bandwidth_hz
+    return ServoGains(kp_nm_rad=J * w * w, kd_nm_s_rad=2.0 * damping_ratio * J * w)
+
+
+# ----------------------------------------------------------------------------- plant
+
+
+class StepInfo(NamedTuple):
+    """What one physics step did. ``q_rad``/``qd_rad_s``/``time_s`` are the state after it."""
+
+    time_s: float
+    q_rad: F64  # (6,)
+    qd_rad_s: F64  # (6,)
+    torque_nm: F64  # (6,) applied (after clipping)
+    torque_request_nm: F64  # (6,) the servo's torque before clipping
+    saturated: NDArray[np.bool_]  # (6,) request beyond the (scaled) torque limit
+
+
+class MarkerContact(NamedTuple):
+    """Marker tip / table contact during the last step. ``point_m`` is NaN without contact."""
+
+    in_contact: bool
+    force_n: float  # normal force, >= 0
+    point_m: F64  # (3,) contact point in the base frame (force-weighted mean)
+
+
+class Plant:
+    """The UR5 in MuJoCo with its firmware joint servo running at the physics rate.
+
+    ``payload_kg`` hangs an UNMODELLED point mass at the tool point: the simulated arm carries
+    it, the servo's feedforward (computed on a second, payload-free "nominal" model) does not
+    know it. ``torque_scale`` scales the torque limits (weaker motors).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        table_z_m: float,
+        physics_dt_s: float = 0.001,
+        gains: ServoGains | None = None,
+        payload_kg: float = 0.0,
+        torque_scale: float = 1.0,
+        marker_radius_m: float = 0.004,
+    ) -> None:
+        if not (np.isfinite(physics_dt_s) and physics_dt_s > 0.0):
+            raise PlantConfigError("physics_dt_s", physics_dt_s, "must be > 0")
+        if not (np.isfinite(payload_kg) and payload_kg >= 0.0):
+            raise PlantConfigError("payload_kg", payload_kg, "must be >= 0")
+        if not (np.isfinite(torque_scale) and torque_scale > 0.0):
+            raise PlantConfigError("torque_scale", torque_scale, "must be > 0")
+        if not (np.isfinite(marker_radius_m) and marker_radius_m > 0.0):
+            raise PlantConfigError("marker_radius_m", marker_radius_m, "must be > 0")
+        if not np.isfinite(table_z_m):
+            raise PlantConfigError("table_z_m", table_z_m, "must be finite")
+        self.robot = robot
+        self.table_z_m = float(table_z_m)
+        self.physics_dt_s = float(physics_dt_s)
+        self.payload_kg = float(payload_kg)
+        self.torque_scale = float(torque_scale)
+        self.gains = gains if gains is not None else default_gains(robot)
+        self.mjcf = build_mjcf(
+            robot,
+            table_z_m=table_z_m,
+            physics_dt_s=physics_dt_s,
+            marker_radius_m=marker_radius_m,
+            payload_kg=payload_kg,
+        )
+        self.model = mujoco.MjModel.from_xml_string(self.mjcf)
+        self.data = mujoco.MjData(self.model)
+        self.torque_limit_nm: F64 = np.asarray(robot.limits.torque_nm, dtype=np.float64) * (
+            self.torque_scale
+        )
+        self.torque_limit_nm.setflags(write=False)
+        self.model.actuator_ctrlrange[:, 0] = -self.torque_limit_nm
+        self.model.actuator_ctrlrange[:, 1] = self.torque_limit_nm
+        self._nominal = _nominal_model(robot, table_z_m=table_z_m, physics_dt_s=physics_dt_s)
+        self._nominal_data = mujoco.MjData(self._nominal)
+        self._armature = np.asarray(self._nominal.dof_armature, dtype=np.float64).copy()
+        m = self.model
+        name2id = mujoco.mj_name2id
+        self._site_frames = [
+            name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"frame{i}") for i in range(7)
+        ]
+        self._site_tool = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tool")
+        self._body_flange = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "link6")
+        self._geom_table = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table")
+        self._geom_tip = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "marker_tip")
+        self._kp = np.asarray(self.gains.kp_nm_rad)
+        self._kd = np.asarray(self.gains.kd_nm_s_rad)
+        self._tool_force: F64 | None = None
+        self._hold_q: F64 | None = None
+        self._force6 = np.zeros(6)
+        self.reset(np.zeros(6))
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, q_rad: ArrayLike, qd_rad_s: ArrayLike | None = None) -> None:
+        """Put the arm at ``q_rad`` (6,) with velocity ``qd_rad_s`` (zero by default), time 0,
+        no external force, brake released."""
+        q = _vec6("q_rad", q_rad)
+        qd = np.zeros(6) if qd_rad_s is None else _vec6("qd_rad_s", qd_rad_s)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q
+        self.data.qvel[:] = qd
+        self._tool_force = None
+        self._hold_q = None
+        mujoco.mj_forward(self.model, self.data)
+        self._kinematics_stale = False
+
+    @property
+    def q(self) -> F64:
+        """Joint positions (6,) in rad (a copy)."""
+        return self.data.qpos.copy()
+
+    @property
+    def qd(self) -> F64:
+        """Joint velocities (6,) in rad/s (a copy)."""
+        return self.data.qvel.copy()
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    # ------------------------------------------------------------------ servo
+
+    def nominal_torque_nm(
+        self, q_rad: ArrayLike, qd_rad_s: ArrayLike, qdd_rad_s2: ArrayLike | None = None
+    ) -> F64:
+        """The servo's feedforward (6,): ``qfrc_bias`` (gravity + Coriolis) of the nominal,
+        payload-free model at (q, qd), plus ``M(q) qdd`` (armature included) when qdd is given."""
+        m, d = self._nominal, self._nominal_data
+        d.qpos[:] = q_rad
+        d.qvel[:] = qd_rad_s
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        out = np.empty(6)
+        if qdd_rad_s2 is None:
+            mujoco.mj_rne(m, d, 0, out)
+        else:
+            qdd = np.asarray(qdd_rad_s2, dtype=np.float64)
+            d.qacc[:] = qdd
+            # RNE's inertia term uses the link inertias only; the rotor inertia is diagonal.
+            mujoco.mj_rne(m, d, 1, out)
+            out += self._armature * qdd
+        return out
+
+    def step(
+        self, q_cmd: ArrayLike, qd_cmd: ArrayLike, qdd_cmd: ArrayLike | None = None
+    ) -> StepInfo:
+        """One physics step with the joint servo:
+        ``tau = [M(q) qdd_cmd] + Kp (q_cmd - q) + Kd (qd_cmd - qd) + bias(q, qd)``, clipped at
+        +-torque limit (x torque_scale). q, qd are the state at the start of the step; M and the
+        bias come from the nominal model. While braked the commands are ignored (see
+        :meth:`brake`)."""
+        m, d = self.model, self.data
+        if self._hold_q is not None:
+            q_c, qd_c, qdd_c = self._hold_q, np.zeros(6), None
+        else:
+            q_c = _vec6("q_cmd", q_cmd)
+            qd_c = _vec6("qd_cmd", qd_cmd)
+            qdd_c = None if qdd_cmd is None else _vec6("qdd_cmd", qdd_cmd)
+        # Position and velocity stages at the current state (kinematics, contacts, bias).
+        mujoco.mj_step1(m, d)
+        q = d.qpos.copy()
+        qd = d.qvel.copy()
+        request = (
+            self.nominal_torque_nm(q, qd, qdd_c) + self._kp * (q_c - q) + self._kd * (qd_c - qd)
+        )
+        lim = self.torque_limit_nm
+        applied = np.clip(request, -lim, lim)
+        d.ctrl[:] = applied
+        if self._tool_force is not None:
+            self._update_tool_wrench()
+        mujoco.mj_step2(m, d)
+        self._kinematics_stale = True
+        return StepInfo(
+            float(d.time), d.qpos.copy(), d.qvel.copy(), applied, request, np.abs(request) > lim
+        )
+
+    def brake(self) -> None:
+        """Protective stop: from now on the servo holds the current position at zero velocity
+        (no inertia feedforward) and :meth:`step` ignores its commands, until
+        :meth:`release_brake` or :meth:`reset`."""
+        self._hold_q = self.data.qpos.copy()
+
+    def release_brake(self) -> None:
+        self._hold_q = None
+
+    @property
+    def braked(self) -> bool:
+        return self._hold_q is not None
+
+    # ------------------------------------------------------------------ external force
+
+    def apply_tool_force(self, force_n_base: ArrayLike) -> None:
+        """Push the tool point with ``force_n_base`` (3,) N in the base frame, from the next step
+        on (re-applied every step at the current tool point, with the moment about the flange
+        link's centre of mass), until :meth:`clear_external`."""
+        f = np.asarray(force_n_base, dtype=np.float64)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise PlantConfigError("force_n_base", f.tolist(), "expected 3 finite numbers")
+        self._tool_force = f.copy()
+
+    def clear_external(self) -> None:
+        self._tool_force = None
+        self.data.xfrc_applied[:] = 0.0
+
+    def _update_tool_wrench(self) -> None:
+        d = self.data
+        f = self._tool_force
+        assert f is not None
+        arm = d.site_xpos[self._site_tool] - d.xipos[self._body_flange]
+        self._force6[:3] = f
+        self._force6[3:] = np.cross(arm, f)
+        d.xfrc_applied[self._body_flange] = self._force6
+
+    # ------------------------------------------------------------------ queries
+
+    def _fresh_kinematics(self) -> None:
+        if self._kinematics_stale:
+            mujoco.mj_kinematics(self.model, self.data)
+            self._kinematics_stale = False
+
+    def tool_pose(self) -> F64:
+        """``T_base_tool`` (4, 4) of the current state, from MuJoCo's ``tool`` site."""
+        self._fresh_kinematics()
+        T = np.eye(4)
+        T[:3, :3] = self.data.site_xmat[self._site_tool].reshape(3, 3)
+        T[:3, 3] = self.data.site_xpos[self._site_tool]
+        return T
+
+    def frame_poses(self) -> F64:
+        """DH frames 0..6 of the current state in the base frame (7, 4, 4), like ``fk_frames``."""
+        self._fresh_kinematics()
+        out = np.zeros((7, 4, 4))
+        out[:, 3, 3] = 1.0
+        out[:, :3, :3] = self.data.site_xmat[self._site_frames].reshape(7, 3, 3)
+        out[:, :3, 3] = self.data.site_xpos[self._site_frames]
+        return out
+
+    def _table_contacts(self) -> list[tuple[int, int]]:
+        """(contact index, other geom id) of every contact with the table in the last step."""
+        d = self.data
+        out = []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 == self._geom_table:
+                out.append((i, g2))
+            elif g2 == self._geom_table:
+                out.append((i, g1))
+        return out
+
+    def marker_contact(self) -> MarkerContact:
+        """Contact between the marker tip and the table that acted during the last step (or at
+        the reset state): whether, the total normal force (N) and the force-weighted contact
+        point (3,) in the base frame (NaN when there is no contact)."""
+        total = 0.0
+        point = np.zeros(3)
+        found = False
+        f6 = np.zeros(6)
+        for i, other in self._table_contacts():
+            if other != self._geom_tip:
+                continue
+            found = True
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
+            fn = max(float(f6[0]), 0.0)
+            total += fn
+            point += fn * self.data.contact[i].pos
+        if not found:
+            return MarkerContact(False, 0.0, np.full(3, np.nan))
+        if total > 0.0:
+            point /= total
+        else:
+            point = np.mean(
+                [self.data.contact[i].pos for i, o in self._table_contacts() if o == self._geom_tip],
+                axis=0,
+            )
+        return MarkerContact(True, total, point)
+
+    def robot_table_contact(self) -> str | None:
+        """Name of a robot geom other than the marker tip touching or penetrating the table in
+        the last step (for example ``"link3_geom0"`` or ``"marker_shaft"``), else None."""
+        for _, other in self._table_contacts():
+            if other != self._geom_tip:
+                return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other)
+        return None

@@ -132,7 +132,7 @@ def write_run_recording(
     joints and a translucent ghost of the reference under ``/world/reference``."""
     with _atomic_recording(path, RUN_APPLICATION_ID, recording_id, _run_blueprint()) as rec:
         rec.send_recording_name(f"ur5traj run ({run.controller}, {run.mode})")
-        _log_plan(rec, plan, table_z_m=table_z_m, drive_robot=False)
+        _log_plan(rec, plan, table_z_m=table_z_m, plan_only=False)
         _log_run(rec, plan, run)
 
 
@@ -157,8 +157,10 @@ def _atomic_recording(
             yield rec
         finally:
             # Flush and close the file sink so it gets its footer, even on an error.
-            rec.flush()
-            rec.disconnect()
+            try:
+                rec.flush()
+            finally:
+                rec.disconnect()
         os.replace(tmp, final)
         done = True
     finally:
@@ -223,7 +225,7 @@ def _run_blueprint() -> rrb.Blueprint:
 
 
 def _log_plan(
-    rec: rr.RecordingStream, plan: Plan, *, table_z_m: float, drive_robot: bool = True
+    rec: rr.RecordingStream, plan: Plan, *, table_z_m: float, plan_only: bool = True
 ) -> None:
     robot = plan.robot
     traj = plan.trajectory
@@ -236,15 +238,17 @@ def _log_plan(
         rr.LineStrips3D([tool_path], colors=[_PLANNED_PATH_COLOR], radii=0.002),
         static=True,
     )
-    if drive_robot:
+    if plan_only:  # in a run, the run drives the arm and brings its own events
         _log_arm(rec, ROBOT_PATH, robot, color=_ARM_COLOR)
         _send_arm_motion(rec, ROBOT_PATH, robot, traj.t_s, traj.q_rad)
     names = robot.joint_names
     _send_joint_series(rec, "/plot/q_deg", names, traj.t_s, np.degrees(traj.q_rad))
     _send_joint_series(rec, "/plot/qd_deg_s", names, traj.t_s, np.degrees(traj.qd_rad_s))
     _send_joint_series(rec, "/plot/qdd_deg_s2", names, traj.t_s, np.degrees(traj.qdd_rad_s2))
-    if drive_robot:
-        texts = [f"{s.from_pose}->{s.to_pose} ({s.kind}, {s.duration_s:.2f} s)" for s in plan.segments]
+    if plan_only:  # in a run, the run drives the arm and brings its own events
+        texts = [
+            f"{s.from_pose}->{s.to_pose} ({s.kind}, {s.duration_s:.2f} s)" for s in plan.segments
+        ]
         _send_events(rec, [s.t_start_s for s in plan.segments], texts, ["INFO"] * len(texts))
 
 
@@ -276,7 +280,8 @@ def _log_run(rec: rr.RecordingStream, plan: Plan, run: RunLog) -> None:
         ("reference", p_ref, _GHOST_COLOR[:3] + (255,)),
     ):
         entity = f"/world/tool_point/{name}"
-        rec.log(entity, rr.Points3D.from_fields(colors=[color], radii=_TOOL_POINT_RADIUS_M), static=True)
+        style = rr.Points3D.from_fields(colors=[color], radii=_TOOL_POINT_RADIUS_M)
+        rec.log(entity, style, static=True)
         rec.send_columns(entity, indexes=times, columns=rr.Points3D.columns(positions=p))
 
     # Contact point: one point in the rows with contact, none in the others.
@@ -298,7 +303,9 @@ def _log_run(rec: rr.RecordingStream, plan: Plan, run: RunLog) -> None:
     _send_joint_series(
         rec, "/plot/joint_error_deg", names, t, np.degrees(run.q_ref_rad - run.q_rad)
     )
-    _send_scalar(rec, "/plot/tool_error_mm", t, 1000.0 * run.tool_error_m, "tool error", (214, 39, 40))
+    _send_scalar(
+        rec, "/plot/tool_error_mm", t, 1000.0 * run.tool_error_m, "tool error", (214, 39, 40)
+    )
     _send_joint_series(
         rec, "/plot/torque_pct", names, t, 100.0 * run.tau_nm / run.torque_limit_nm
     )
@@ -362,7 +369,8 @@ def _z_to(d: F64) -> F64:
     c = d @ z
     angle = np.arctan2(s, c)
     # Parallel or antiparallel to +Z: any axis perpendicular to Z works (x).
-    axis = np.where(s[:, None] > 1e-12, axis / np.where(s > 1e-12, s, 1.0)[:, None], [1.0, 0.0, 0.0])
+    ok = s > 1e-12
+    axis = np.where(ok[:, None], axis / np.where(ok, s, 1.0)[:, None], [1.0, 0.0, 0.0])
     return np.concatenate([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)[:, None]], axis=-1)
 
 
@@ -424,7 +432,11 @@ def _log_arm(
         rec.log(
             f"{flange}/marker",
             _capsules(
-                np.zeros((1, 3)), T_ft[None, :3, 3], np.array([_MARKER_RADIUS_M]), marker_color, ghost
+                np.zeros((1, 3)),
+                T_ft[None, :3, 3],
+                np.array([_MARKER_RADIUS_M]),
+                marker_color,
+                ghost,
             ),
             static=True,
         )

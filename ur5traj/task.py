@@ -208,6 +208,7 @@ _RANGES = {
     "control_rate_hz": f"must be > 0 and <= {MAX_CONTROL_RATE_HZ:g} Hz",
     "fraction": "must be in (0, 1]",
 }
+_WHAT = {"poses": "a mapping of pose names to poses (home: {joints_deg: [...]}, ...)"}
 _LENGTHS = {"xyz_m": 3, "rpy_deg": 3, "quat_xyzw": 4, "joints_deg": 6, "joints_rad": 6, "q_rad": 6}
 
 
@@ -533,11 +534,15 @@ def _translate(root: type[BaseModel], err: Any) -> TaskError:
         return TaskError(_dotted(loc[:-1]), f"missing required key {_short(repr(last))}")
     if kind == "extra_forbidden":
         return TaskError(_dotted(loc[:-1]), _unknown_key(root, loc))
+    item = ""
+    if len(loc) >= 2 and isinstance(last, int) and (loc[-2] in _LENGTHS or str(loc[-2]).startswith("T_")):
+        item = f" (item {last + 1})"  # report a bad number at its list: poses.start.xyz_m
+        loc, last = loc[:-1], loc[-2]
     path = _dotted(loc)
     if kind == "finite_number":
-        msg = "must be finite"
+        msg = f"must be finite, got {_describe(value)}{item}"
     elif kind in ("float_type", "float_parsing", "int_type", "int_parsing"):
-        msg = f"expected a number, got {_describe(value)}"
+        msg = f"expected a number, got {_describe(value)}{item}"
     elif kind in ("too_short", "too_long"):
         n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         noun = "rows" if str(last).startswith("T_") else "numbers"
@@ -562,7 +567,7 @@ def _translate(root: type[BaseModel], err: Any) -> TaskError:
             )
     elif kind in ("model_type", "dict_type", "model_attributes_type"):
         tp = _type_at(root, loc)
-        what = getattr(tp, "what", "a mapping")
+        what = _WHAT.get(str(last)) or getattr(tp, "what", "a mapping")
         msg = f"expected {what}, got {_describe(value)}"
     elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         rng = _RANGES.get(str(last))
@@ -616,13 +621,21 @@ _Loader.add_implicit_resolver(
 
 
 def _yaml_error(e: yaml.YAMLError) -> TaskError:
-    mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+    mark = getattr(e, "problem_mark", None)
+    context_mark = getattr(e, "context_mark", None)
     problem = getattr(e, "problem", None)
     context = getattr(e, "context", None)
+    if mark is None:
+        mark, context_mark = context_mark, None
     if problem is None:
         text = str(e)
     else:
-        text = f"{problem} ({context})" if context else str(problem)
+        text = str(problem)
+        if context:
+            since = ""
+            if context_mark is not None and mark is not None and context_mark.line != mark.line:
+                since = f" from line {context_mark.line + 1}"
+            text += f" ({context}{since})"
     if mark is not None:
         return TaskError("", _one_line(f"line {mark.line + 1}: {text}"))
     return TaskError("", _one_line(f"YAML error: {text}"))

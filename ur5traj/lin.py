@@ -1,0 +1,162 @@
+"""Straight-line Cartesian moves: poses along the line (position linear, orientation slerp), IK
+for each on the branch continuous with the start configuration, a joint path parameterized by
+arc length, and toppra for the timing (joint velocity and acceleration limits plus the tool
+speed and acceleration caps), resampled at the control rate.
+
+The tool speed cap is a bound on the path speed itself (the path parameter is arc length), so it
+enters toppra as a seventh "joint" equal to the arc length with the cap as its limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ur5traj import se3
+from ur5traj.errors import PlanningError, SingularPathError
+from ur5traj.ik import solve_numeric, ur_family_mismatch, solve_analytic
+from ur5traj.kinematics import fk
+from ur5traj.ptp import Samples, check_position_limits
+from ur5traj.robot import JointLimits, RobotModel
+
+F64 = NDArray[np.float64]
+
+# The tool stays within this distance of the line at every control sample (m).
+LINE_TOLERANCE_M = 1e-4
+# Joint-path speed |dq/ds| above this (rad per m of tool travel) means the line passes too close
+# to a singularity: at 0.25 m/s the fastest joint would need over 12 rad/s.
+MAX_JOINT_RATE_RAD_PER_M = 50.0
+# Joint jump between neighbouring IK samples that can only be a branch switch (rad).
+_BRANCH_JUMP_RAD = 0.5
+# URScript movel default tool acceleration (m/s^2), used as the line's acceleration cap.
+TOOL_ACCEL_M_S2 = 1.2
+# Angular tool speed cap for lines that mostly rotate (rad/s), URScript-like.
+TOOL_ANGULAR_SPEED_RAD_S = 1.0
+
+
+def line_poses(T_a: F64, T_b: F64, u: F64) -> F64:
+    """Poses along the line at fractions ``u`` (n,) -> (n, 4, 4)."""
+    p = (1.0 - u)[:, None] * T_a[:3, 3] + u[:, None] * T_b[:3, 3]
+    R = se3.slerp(T_a[:3, :3], T_b[:3, :3], u)
+    return se3.make_T(R, p)
+
+
+def _ik_along(robot: RobotModel, T: F64, q_start: F64, name: str, u: F64) -> F64:
+    """Joint configurations (n, 6) along the poses T (n, 4, 4), continuous from q_start."""
+    n = T.shape[0]
+    q = np.empty((n, 6))
+    q[0] = q_start
+    if not ur_family_mismatch(robot):
+        S = solve_analytic(robot, T)  # (n, 8, 6)
+        for k in range(1, n):
+            cand = S[k]
+            ok = np.all(np.isfinite(cand), axis=-1)
+            if not ok.any():
+                raise SingularPathError(name, float(u[k]), "the line leaves the workspace")
+            # Nearest 2*pi-equivalent of every branch to the previous sample.
+            d = se3.wrap_angle(np.where(ok[:, None], cand, 0.0) - q[k - 1])
+            dist = np.where(ok, np.max(np.abs(d), axis=-1), np.inf)
+            b = int(np.argmin(dist))
+            if dist[b] > _BRANCH_JUMP_RAD:
+                raise SingularPathError(name, float(u[k]), "the line needs an IK branch switch")
+            q[k] = q[k - 1] + d[b]
+    else:
+        for k in range(1, n):
+            res = solve_numeric(robot, T[k], q[k - 1], max_restarts=0, waypoint_step_m=math.inf,
+                                waypoint_step_rad=math.inf, max_iterations=50)
+            if not res.success:
+                raise SingularPathError(name, float(u[k]), "IK along the line did not converge")
+            if np.max(np.abs(res.q - q[k - 1])) > _BRANCH_JUMP_RAD:
+                raise SingularPathError(name, float(u[k]), "the line needs an IK branch switch")
+            q[k] = res.q
+    return q
+
+
+def _line_deviation_m(robot: RobotModel, q: F64, T_a: F64, T_b: F64) -> F64:
+    """Distance of the tool point from the segment T_a -> T_b for configurations q (n, 6)."""
+    p = fk(robot, q)[:, :3, 3]
+    a, b = T_a[:3, 3], T_b[:3, 3]
+    ab = b - a
+    L2 = float(ab @ ab)
+    if L2 == 0.0:
+        return np.linalg.norm(p - a, axis=-1)
+    s = np.clip((p - a) @ ab / L2, 0.0, 1.0)
+    return np.linalg.norm(p - (a + s[:, None] * ab), axis=-1)
+
+
+def plan_lin(
+    robot: RobotModel,
+    T_a: ArrayLike,
+    T_b: ArrayLike,
+    q_start_rad: ArrayLike,
+    limits: JointLimits,
+    dt_s: float,
+    *,
+    tool_speed_m_s: float,
+    name: str = "lin",
+    tool_accel_m_s2: float = TOOL_ACCEL_M_S2,
+) -> Samples:
+    """Straight line from pose T_a (reached at q_start) to T_b, at rest at both ends.
+
+    Raises :class:`SingularPathError` when the line needs a branch switch or passes too close to
+    a singularity, :class:`PlanningError` for a zero-length line or a toppra failure."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    T_a = np.asarray(T_a, dtype=np.float64)
+    T_b = np.asarray(T_b, dtype=np.float64)
+    q_start = np.asarray(q_start_rad, dtype=np.float64)
+    length_m = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
+    _, angle_rad = se3.pose_error(T_a, T_b)
+    angle_rad = float(angle_rad)
+    if length_m < 1e-6 and angle_rad < 1e-6:
+        raise PlanningError(name, "zero-length line: its two poses coincide")
+    # Path parameter s in metres of tool travel; a mostly rotating line uses an equivalent
+    # length so that the angular cap becomes a path-speed cap too.
+    equiv_m = max(length_m, angle_rad * tool_speed_m_s / TOOL_ANGULAR_SPEED_RAD_S)
+
+    n = max(int(math.ceil(length_m / 0.005)), int(math.ceil(angle_rad / 0.02)), 8) + 1
+    for _ in range(6):
+        u = np.linspace(0.0, 1.0, n)
+        q = _ik_along(robot, line_poses(T_a, T_b, u), q_start, name, u)
+        s = u * equiv_m
+        rate = np.max(np.abs(np.diff(q, axis=0)), axis=-1) / np.diff(s)
+        if np.max(rate) > MAX_JOINT_RATE_RAD_PER_M:
+            k = int(np.argmax(rate))
+            raise SingularPathError(name, float(u[k]), "the line passes too close to a singularity")
+        path = ta.SplineInterpolator(s, np.hstack([q, s[:, None]]))
+        mid = 0.5 * (s[1:] + s[:-1])
+        dev = _line_deviation_m(robot, path(mid)[:, :6], T_a, T_b)
+        if np.max(dev) <= 0.5 * LINE_TOLERANCE_M:
+            break
+        n = 2 * n - 1
+    else:
+        raise SingularPathError(name, 0.0, "the joint path cannot follow the line within 0.1 mm")
+    check_position_limits(q, limits, name)
+
+    vmax = np.append(limits.velocity_rad_s, tool_speed_m_s * equiv_m / max(length_m, 1e-12)
+                     if length_m >= 1e-6 else tool_speed_m_s)
+    amax = np.append(limits.acceleration_rad_s2, tool_accel_m_s2 * equiv_m / max(length_m, 1e-12)
+                     if length_m >= 1e-6 else tool_accel_m_s2)
+    pc_vel = constraint.JointVelocityConstraint(np.stack([-vmax, vmax], axis=1))
+    pc_acc = constraint.JointAccelerationConstraint(np.stack([-amax, amax], axis=1))
+    grid = np.linspace(0.0, equiv_m, max(100, min(400, n * 2)))
+    instance = algo.TOPPRA([pc_vel, pc_acc], path, gridpoints=grid,
+                           parametrizer="ParametrizeConstAccel")
+    traj = instance.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise PlanningError(name, "toppra found no feasible time parameterization")
+    duration = float(traj.duration)
+    n_t = int(math.ceil(duration / dt_s - 1e-9)) + 1
+    t = np.arange(n_t) * dt_s
+    tc = np.minimum(t, duration)
+    qs = traj(tc)[:, :6]
+    qds = traj(tc, 1)[:, :6]
+    qdds = traj(tc, 2)[:, :6]
+    qs[-1], qds[-1], qdds[-1] = q[-1], 0.0, 0.0
+    qds[0], qdds[0] = 0.0, qdds[0]
+    check_position_limits(qs, limits, name)
+    return Samples(t, qs, qds, qdds, duration)

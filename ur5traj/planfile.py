@@ -1,0 +1,276 @@
+"""plan.json: save and load a Plan (``{"format": "ur5traj-plan", "version": 1, ...}``).
+
+The keys ``format, version, task, robot.limits, poses, segments, trajectory`` are a contract
+other tools read. Loading checks format and version, rebuilds the robot from its built-in model
+with the file's DH table and tool, and refuses a trajectory that breaks the file's limits (or
+limits beyond the robot's own).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from ur5traj.errors import PlanFileError, Ur5TrajError
+from ur5traj.plan import NamedPose, Plan, Segment, Trajectory
+from ur5traj.robot import DHTable, JointLimits, RobotModel, builtin_robot
+
+FORMAT = "ur5traj-plan"
+VERSION = 1
+# Relative slack on the velocity/acceleration checks (sampling and float round-off).
+_LIMIT_SLACK = 1e-6
+
+
+def _limits_dict(lim: JointLimits) -> dict[str, Any]:
+    return {
+        "position_rad": lim.position_rad.tolist(),
+        "velocity_rad_s": lim.velocity_rad_s.tolist(),
+        "acceleration_rad_s2": lim.acceleration_rad_s2.tolist(),
+        "jerk_rad_s3": lim.jerk_rad_s3.tolist(),
+        "torque_nm": lim.torque_nm.tolist(),
+    }
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    r = plan.robot
+    tr = plan.trajectory
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "task": plan.task.to_dict(),  # type: ignore[attr-defined]
+        "robot": {
+            "name": r.name,
+            "joint_names": list(r.joint_names),
+            "limits": _limits_dict(plan.limits),
+            "dh": {
+                "a_m": r.dh.a_m.tolist(),
+                "d_m": r.dh.d_m.tolist(),
+                "alpha_rad": r.dh.alpha_rad.tolist(),
+                "theta_offset_rad": r.dh.theta_offset_rad.tolist(),
+            },
+            "T_base_link0": r.T_base_link0.tolist(),
+            "T_flange_tool": r.T_flange_tool.tolist(),
+        },
+        "poses": {
+            name: {
+                "q_rad": p.q_rad.tolist(),
+                "T_base_tool": p.T_base_tool.tolist(),
+                "branch": p.branch,
+                "rejected": [{"branch": b, "reason": why} for b, why in p.rejected],
+            }
+            for name, p in plan.poses.items()
+        },
+        "segments": [
+            {
+                "name": s.name,
+                "kind": s.kind,
+                "from": s.from_pose,
+                "to": s.to_pose,
+                "t_start_s": s.t_start_s,
+                "t_end_s": s.t_end_s,
+                "i_start": s.i_start,
+                "i_end": s.i_end,
+                "branch": s.branch,
+            }
+            for s in plan.segments
+        ],
+        "trajectory": {
+            "dt_s": tr.dt_s,
+            "t_s": tr.t_s.tolist(),
+            "q_rad": tr.q_rad.tolist(),
+            "qd_rad_s": tr.qd_rad_s.tolist(),
+            "qdd_rad_s2": tr.qdd_rad_s2.tolist(),
+        },
+    }
+
+
+def save_plan(plan: Plan, path: str | os.PathLike[str]) -> None:
+    """Write plan.json atomically (temp file in the same directory, then rename)."""
+    write_text_atomic(path, json.dumps(plan_to_dict(plan), separators=(",", ":")))
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".tmp-")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file is a normal file
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _arr(d: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    try:
+        a = np.array(d[key], dtype=np.float64)
+    except KeyError:
+        raise PlanFileError(where, f"missing {key!r}") from None
+    except (TypeError, ValueError):
+        raise PlanFileError(where, f"{key!r} is not an array of numbers") from None
+    if a.shape != shape and not (len(shape) and shape[0] == -1 and a.shape[1:] == shape[1:]):
+        raise PlanFileError(where, f"{key!r} has shape {a.shape}, expected {shape}")
+    if not np.all(np.isfinite(a)):
+        raise PlanFileError(where, f"{key!r} has non-finite numbers")
+    return a
+
+
+def plan_from_dict(d: Any, source: str = "plan.json") -> Plan:
+    from ur5traj.task import task_from_dict
+
+    if not isinstance(d, dict):
+        raise PlanFileError(source, "not a ur5traj plan (expected a JSON object)")
+    if d.get("format") != FORMAT:
+        raise PlanFileError(source, f"format is {d.get('format')!r}, expected {FORMAT!r}")
+    if d.get("version") != VERSION:
+        raise PlanFileError(
+            source, f"plan version {d.get('version')!r} is not supported (this tool reads {VERSION}); re-run `ur5traj plan`"
+        )
+    try:
+        task = task_from_dict(d["task"], source=f"{source}: task")
+        rd = d["robot"]
+        base = builtin_robot(rd["name"])
+        dh = DHTable(
+            _arr(rd["dh"], "a_m", (6,), f"{source}: robot.dh"),
+            _arr(rd["dh"], "d_m", (6,), f"{source}: robot.dh"),
+            _arr(rd["dh"], "alpha_rad", (6,), f"{source}: robot.dh"),
+            _arr(rd["dh"], "theta_offset_rad", (6,), f"{source}: robot.dh"),
+        )
+        robot: RobotModel = base.with_dh(dh).with_tool(
+            _arr(rd, "T_flange_tool", (4, 4), f"{source}: robot")
+        )
+        import dataclasses
+
+        robot = dataclasses.replace(robot, T_base_link0=_arr(rd, "T_base_link0", (4, 4), f"{source}: robot"))
+        ld = rd["limits"]
+        w = f"{source}: robot.limits"
+        limits = JointLimits(
+            _arr(ld, "position_rad", (6, 2), w),
+            _arr(ld, "velocity_rad_s", (6,), w),
+            _arr(ld, "acceleration_rad_s2", (6,), w),
+            _arr(ld, "jerk_rad_s3", (6,), w),
+            _arr(ld, "torque_nm", (6,), w),
+        )
+        poses = {}
+        for name, pd in d["poses"].items():
+            w = f"{source}: poses.{name}"
+            poses[name] = NamedPose(
+                name,
+                _arr(pd, "q_rad", (6,), w),
+                _arr(pd, "T_base_tool", (4, 4), w),
+                int(pd.get("branch", -1)),
+                tuple((int(x["branch"]), str(x["reason"])) for x in pd.get("rejected", [])),
+            )
+        segments = tuple(
+            Segment(str(s["name"]), str(s["kind"]), str(s["from"]), str(s["to"]),
+                    float(s["t_start_s"]), float(s["t_end_s"]), int(s["i_start"]),
+                    int(s["i_end"]), int(s.get("branch", -1)))
+            for s in d["segments"]
+        )
+        td = d["trajectory"]
+        w = f"{source}: trajectory"
+        t = _arr(td, "t_s", (-1,), w)
+        n = t.shape[0]
+        traj = Trajectory(
+            float(td["dt_s"]),
+            t,
+            _arr(td, "q_rad", (n, 6), w),
+            _arr(td, "qd_rad_s", (n, 6), w),
+            _arr(td, "qdd_rad_s2", (n, 6), w),
+        )
+    except PlanFileError:
+        raise
+    except Ur5TrajError as err:
+        raise PlanFileError(source, str(err)) from None
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        raise PlanFileError(source, f"malformed plan ({type(err).__name__}: {err})") from None
+    plan = Plan(task, robot, limits, MappingProxyType(poses), segments, traj)
+    check_plan(plan, base.limits, source)
+    return plan
+
+
+def check_plan(plan: Plan, robot_limits: JointLimits, source: str) -> None:
+    """Refuse a plan whose limits exceed the robot's or whose trajectory breaks its limits."""
+    lim = plan.limits
+    for kind, mine, theirs in (
+        ("velocity", lim.velocity_rad_s, robot_limits.velocity_rad_s),
+        ("acceleration", lim.acceleration_rad_s2, robot_limits.acceleration_rad_s2),
+        ("jerk", lim.jerk_rad_s3, robot_limits.jerk_rad_s3),
+        ("torque", lim.torque_nm, robot_limits.torque_nm),
+    ):
+        bad = np.flatnonzero(mine > theirs * (1 + _LIMIT_SLACK))
+        if bad.size:
+            j = int(bad[0])
+            raise PlanFileError(
+                source, f"robot.limits: joint {j + 1} {kind} limit {mine[j]:.6g} exceeds the {plan.robot.name}'s {theirs[j]:.6g}"
+            )
+    tr = plan.trajectory
+    if len(tr) < 1 or not math.isfinite(tr.dt_s) or tr.dt_s <= 0:
+        raise PlanFileError(source, "trajectory: empty or with a bad dt_s")
+    if len(tr) > 1 and np.max(np.abs(np.diff(tr.t_s) - tr.dt_s)) > 1e-9:
+        raise PlanFileError(source, "trajectory: t_s is not sampled every dt_s")
+    checks = (
+        ("velocity", np.abs(tr.qd_rad_s), lim.velocity_rad_s, "rad/s"),
+        ("acceleration", np.abs(tr.qdd_rad_s2), lim.acceleration_rad_s2, "rad/s^2"),
+    )
+    for kind, val, bound, unit in checks:
+        over = val > bound * (1 + _LIMIT_SLACK) + 1e-9
+        if np.any(over):
+            k, j = np.argwhere(over)[0]
+            raise PlanFileError(
+                source,
+                f"trajectory breaks the joint {j + 1} {kind} limit at t = {tr.t_s[k]:.3f} s "
+                f"({val[k, j]:.4g} > {bound[j]:.4g} {unit}); re-run `ur5traj plan`",
+            )
+    lo, hi = lim.position_rad[:, 0], lim.position_rad[:, 1]
+    over = (tr.q_rad < lo - 1e-9) | (tr.q_rad > hi + 1e-9)
+    if np.any(over):
+        k, j = np.argwhere(over)[0]
+        raise PlanFileError(source, f"trajectory leaves the joint {j + 1} position range at t = {tr.t_s[k]:.3f} s")
+    # Velocity must integrate to position: a hand-edited q without matching qd is refused.
+    if len(tr) > 2:
+        dq = np.diff(tr.q_rad, axis=0)
+        mean_v = 0.5 * (tr.qd_rad_s[1:] + tr.qd_rad_s[:-1]) * tr.dt_s
+        gap = np.abs(dq - mean_v)
+        tol = 0.5 * lim.acceleration_rad_s2 * tr.dt_s**2 + 1e-9
+        if np.any(gap > tol):
+            k, j = np.argwhere(gap > tol)[0]
+            raise PlanFileError(
+                source,
+                f"trajectory: joint {j + 1} position and velocity disagree at t = {tr.t_s[k]:.3f} s "
+                "(edited by hand?); re-run `ur5traj plan`",
+            )
+    for s in plan.segments:
+        if not (0 <= s.i_start <= s.i_end < len(tr)):
+            raise PlanFileError(source, f"segment {s.name!r}: sample range outside the trajectory")
+
+
+def load_plan(path: str | os.PathLike[str]) -> Plan:
+    """Read plan.json, with one clear :class:`PlanFileError` for anything wrong with it."""
+    p = Path(path)
+    if not p.exists():
+        raise PlanFileError(str(p), "no such plan file; run `ur5traj plan TASK` first")
+    if p.is_dir():
+        raise PlanFileError(str(p), "is a directory, expected a plan.json file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise PlanFileError(str(p), f"cannot read: {err}") from None
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise PlanFileError(str(p), f"not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); truncated?") from None
+    return plan_from_dict(d, str(p))

@@ -1,0 +1,93 @@
+"""Joint-space point-to-point moves with ruckig: jerk-limited, time-optimal, rest to rest, all
+joints time-synchronized, sampled at the control rate.
+
+ruckig's intermediate waypoints are never used (in the free build they call a cloud API), and
+its position limits are a Pro feature: the joint ranges are checked here after planning.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ur5traj.errors import LimitViolationError, PlanningError
+from ur5traj.robot import JointLimits
+
+F64 = NDArray[np.float64]
+
+
+class Samples(NamedTuple):
+    """A segment sampled at ``t_s = k * dt_s`` from 0; the last sample is at rest at the goal."""
+
+    t_s: F64  # (n,)
+    q_rad: F64  # (n, 6)
+    qd_rad_s: F64  # (n, 6)
+    qdd_rad_s2: F64  # (n, 6)
+    duration_s: float  # the planner's own (continuous) duration, <= t_s[-1]
+
+
+def ruckig_duration(q0: ArrayLike, q1: ArrayLike, limits: JointLimits) -> float:
+    """ruckig's time-optimal duration for the rest-to-rest move (s)."""
+    return _calculate(np.asarray(q0, float), np.asarray(q1, float), limits, "ptp")[1]
+
+
+def _calculate(q0: F64, q1: F64, limits: JointLimits, name: str):  # type: ignore[no-untyped-def]
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    otg = Ruckig(6)
+    inp = InputParameter(6)
+    inp.current_position = q0.tolist()
+    inp.current_velocity = [0.0] * 6
+    inp.current_acceleration = [0.0] * 6
+    inp.target_position = q1.tolist()
+    inp.target_velocity = [0.0] * 6
+    inp.target_acceleration = [0.0] * 6
+    inp.max_velocity = limits.velocity_rad_s.tolist()
+    inp.max_acceleration = limits.acceleration_rad_s2.tolist()
+    inp.max_jerk = limits.jerk_rad_s3.tolist()
+    traj = Trajectory(6)
+    try:
+        result = otg.calculate(inp, traj)
+    except RuntimeError as err:  # the binding raises RuckigError (a RuntimeError) on bad input
+        raise PlanningError(name, f"ruckig refused the move: {err}") from None
+    if result not in (Result.Working, Result.Finished):
+        raise PlanningError(name, f"ruckig returned {result}")
+    return traj, float(traj.duration)
+
+
+def plan_ptp(
+    q0_rad: ArrayLike, q1_rad: ArrayLike, limits: JointLimits, dt_s: float, *, name: str = "ptp"
+) -> Samples:
+    """Time-optimal jerk-limited joint move from rest at q0 to rest at q1, sampled every dt_s.
+
+    Raises :class:`LimitViolationError` if a sample leaves the joint position range."""
+    q0 = np.asarray(q0_rad, dtype=np.float64)
+    q1 = np.asarray(q1_rad, dtype=np.float64)
+    if np.max(np.abs(q1 - q0)) < 1e-12:
+        z = np.zeros((1, 6))
+        return Samples(np.zeros(1), q0[None].copy(), z, z.copy(), 0.0)
+    traj, duration = _calculate(q0, q1, limits, name)
+    n = int(math.ceil(duration / dt_s - 1e-9)) + 1
+    t = np.arange(n) * dt_s
+    q = np.empty((n, 6))
+    qd = np.empty((n, 6))
+    qdd = np.empty((n, 6))
+    for k in range(n - 1):
+        p, v, a = traj.at_time(float(t[k]))
+        q[k], qd[k], qdd[k] = p, v, a
+    q[-1], qd[-1], qdd[-1] = q1, 0.0, 0.0  # at rest exactly at the goal
+    check_position_limits(q, limits, name)
+    return Samples(t, q, qd, qdd, duration)
+
+
+def check_position_limits(q_rad: F64, limits: JointLimits, where: str) -> None:
+    lo, hi = limits.position_rad[:, 0], limits.position_rad[:, 1]
+    below = q_rad < lo - 1e-9
+    above = q_rad > hi + 1e-9
+    if np.any(below | above):
+        k, j = np.argwhere(below | above)[0]
+        bound = lo[j] if below[k, j] else hi[j]
+        raise LimitViolationError(where, int(j), "position (rad)", float(q_rad[k, j]), float(bound))
