@@ -208,69 +208,95 @@ def test_task_from_dict_validates() -> None:
 
 # ----------------------------------------------------------------------------- malformed input
 
+_NAN_XYZ = _replace("[-0.65, -0.25, 0.0]", "[.nan, -0.25, 0.0]")
+_QUAT_2 = _replace(
+    "xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]",
+    "xyz_m: [-0.65, 0.15, 0.0], quat_xyzw: [2, 0, 0, 0]",
+)
+_RPY_NO_UNIT = _replace(
+    "0.0], rpy_deg: [180, 0, 90]}\n  target", "0.0], rpy: [180, 0, 90]}\n  target"
+)
+_HOME = "{joints_deg: [0, -90, 90, -90, -90, 0]}"
+_SEQ = "sequence: place_and_mark"
+
+
+def _seq(steps: str) -> str:
+    return _replace(_SEQ, f"sequence: {steps}")
+
+
+# (id, text, expected fragment of the one-line message)
 MALFORMED = [
     ("typo", _replace("hover_m: 0.10", "hover_mm: 0.10"),
      "unknown key 'hover_mm' (did you mean 'hover_m'?)"),
     ("xyz of 2", _replace("[-0.65, -0.25, 0.0]", "[-0.65, -0.25]"),
      "tasks/x.yaml: poses.start.xyz_m: expected 3 numbers, got 2"),
-    ("nan", _replace("[-0.65, -0.25, 0.0]", "[.nan, -0.25, 0.0]"), "poses.start.xyz_m: must be finite"),
+    ("nan", _NAN_XYZ, "poses.start.xyz_m: must be finite"),
     ("inf", _replace("table_z_m: 0.0 ", "table_z_m: -.inf "), "table_z_m: must be finite"),
-    ("quaternion norm 2", _replace("xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]",
-                                   "xyz_m: [-0.65, 0.15, 0.0], quat_xyzw: [2, 0, 0, 0]"),
-     "poses.target.quat_xyzw: quaternion norm is 2"),
+    ("quaternion norm 2", _QUAT_2, "poses.target.quat_xyzw: quaternion norm is 2"),
     ("joints without unit", _replace("{joints_deg: [0, -90", "{joints: [0, -90"),
      "poses.home: unknown key 'joints': write joints_deg or joints_rad"),
-    ("rpy without unit", _replace("0.0], rpy_deg: [180, 0, 90]}\n  target", "0.0], rpy: [180, 0, 90]}\n  target"),
-     "poses.start: unknown key 'rpy': write rpy_deg"),
+    ("rpy without unit", _RPY_NO_UNIT, "poses.start: unknown key 'rpy': write rpy_deg"),
     ("6 joints", _replace("[0, -90, 90, -90, -90, 0]", "[0, -90, 90, -90, -90]"),
      "poses.home.joints_deg: expected 6 numbers, got 5"),
-    ("unknown robot", _replace("robot: ur5 ", "robot: ur10 "), "robot: unknown robot 'ur10'; built-in robots: ur5"),
-    ("speed_scale 0", _replace("speed_scale: 1.0", "speed_scale: 0"), "limits.speed_scale: must be in (0, 1], got 0"),
-    ("speed_scale 1.5", _replace("speed_scale: 1.0", "speed_scale: 1.5"), "limits.speed_scale: must be in (0, 1], got 1.5"),
-    ("control rate 0", _replace("control_rate_hz: 125", "control_rate_hz: 0"), "control_rate_hz: must be > 0"),
-    ("tool speed 0", _replace("tool_speed_m_s: 0.25", "tool_speed_m_s: 0"), "limits.tool_speed_m_s: must be > 0"),
-    ("negative hover", _replace("hover_m: 0.10", "hover_m: -0.1"), "hover_m: must be > 0 and <= 1.0 m, got -0.1"),
-    ("absurd hover", _replace("hover_m: 0.10", "hover_m: 100"), "hover_m: must be > 0 and <= 1.0 m, got 100"),
+    ("unknown robot", _replace("robot: ur5 ", "robot: ur10 "),
+     "robot: unknown robot 'ur10'; built-in robots: ur5"),
+    ("speed_scale 0", _replace("speed_scale: 1.0", "speed_scale: 0"),
+     "limits.speed_scale: must be in (0, 1], got 0"),
+    ("speed_scale 1.5", _replace("speed_scale: 1.0", "speed_scale: 1.5"),
+     "limits.speed_scale: must be in (0, 1], got 1.5"),
+    ("control rate 0", _replace("control_rate_hz: 125", "control_rate_hz: 0"),
+     "control_rate_hz: must be > 0"),
+    ("tool speed 0", _replace("tool_speed_m_s: 0.25", "tool_speed_m_s: 0"),
+     "limits.tool_speed_m_s: must be > 0"),
+    ("negative hover", _replace("hover_m: 0.10", "hover_m: -0.1"),
+     "hover_m: must be > 0 and <= 1.0 m, got -0.1"),
+    ("absurd hover", _replace("hover_m: 0.10", "hover_m: 100"),
+     "hover_m: must be > 0 and <= 1.0 m, got 100"),
     ("fraction 0", _replace("fraction: 0.3", "fraction: 0"), "gesture.fraction: must be in (0, 1]"),
-    ("gesture toward nothing", _replace("toward: start", "toward: cup"), "gesture.toward: no pose named 'cup'"),
-    ("sequence names unknown pose",
-     _replace("sequence: place_and_mark", "sequence: [{ptp: start}, {ptp: gesture}, {lin: nowhere}]"),
+    ("gesture toward nothing", _replace("toward: start", "toward: cup"),
+     "gesture.toward: no pose named 'cup'"),
+    ("sequence names unknown pose", _seq("[{ptp: start}, {ptp: gesture}, {lin: nowhere}]"),
      "sequence[2].lin: no pose named 'nowhere'"),
-    ("step of two keys", _replace("sequence: place_and_mark", "sequence: [{ptp: start, lin: target}]"),
-     "sequence[0]: a step has one key"),
-    ("yaml syntax", "name: x\nposes:\n  home: {joints_deg: [0, 0\n  start: 1\n", "tasks/x.yaml: line 4: "),
+    ("step of two keys", _seq("[{ptp: start, lin: target}]"), "sequence[0]: a step has one key"),
+    ("yaml syntax", "name: x\nposes:\n  home: {joints_deg: [0, 0\n  start: 1\n",
+     "tasks/x.yaml: line 4: "),
     ("tab indent", "poses:\n\thome: 1\n", "tasks/x.yaml: line 2: "),
-    ("duplicate key", _replace("hover_m: 0.10", "hover_m: 0.10\nhover_m: 0.2"), "duplicate key 'hover_m'"),
+    ("duplicate key", _replace("hover_m: 0.10", "hover_m: 0.10\nhover_m: 0.2"),
+     "duplicate key 'hover_m'"),
     ("empty file", "# nothing here\n", "tasks/x.yaml: empty task file"),
-    ("list document", "- home\n- start\n", "expected a mapping of task keys at the top level, got a list of 2"),
+    ("list document", "- home\n- start\n",
+     "expected a mapping of task keys at the top level, got a list of 2"),
     ("scalar document", "42\n", "expected a mapping of task keys at the top level, got 42"),
     ("missing target", _replace("  target:", "  other:"), "poses: missing pose 'target'"),
-    ("missing home", MINIMAL.replace("home:", "house:") + "sequence: [{ptp: start}]\n", "poses: missing pose 'home'"),
+    ("missing home", MINIMAL.replace("home:", "house:") + "sequence: [{ptp: start}]\n",
+     "poses: missing pose 'home'"),
     ("missing poses", "name: x\n", "missing required key 'poses'"),
     ("below the table", _replace("[-0.65, 0.15, 0.0]", "[-0.65, 0.15, -0.02]"),
      "poses.target.xyz_m: tool tip at z = -0.0200 m is 20.0 mm below the table"),
-    ("taught below the table", MINIMAL.replace("joints_deg: [0, -90, 90, -90, -90, 0]", "joints_deg: [0, 0, 90, 0, 0, 0]"),
+    ("taught below the table", MINIMAL.replace(_HOME, "{joints_deg: [0, 0, 90, 0, 0, 0]}"),
      "poses.home.joints_deg: tool tip at z = "),
     ("joint beyond its limit", _replace("[0, -90, 90, -90, -90, 0]", "[0, -90, 90, -90, -400, 0]"),
      "poses.home.joints_deg: joint 5 at -400.0 deg is outside its limits"),
-    ("joints and xyz", _replace("{joints_deg: [0, -90, 90, -90, -90, 0]}", "{joints_deg: [0, -90, 90, -90, -90, 0], xyz_m: [0, 0, 1]}"),
+    ("joints and xyz", _replace(_HOME, _HOME[:-1] + ", xyz_m: [0, 0, 1]}"),
      "poses.home: give either joint angles"),
-    ("xyz without rotation", _replace("[-0.65, -0.25, 0.0], rpy_deg: [180, 0, 90]", "[-0.65, -0.25, 0.0]"),
+    ("xyz without rotation", _replace("[-0.65, -0.25, 0.0], rpy_deg: [180, 0, 90]", "[0, 0, 0]"),
      "poses.start: xyz_m needs an orientation"),
-    ("reserved name", _replace("  target:", "  start_hover: {joints_deg: [0, -90, 90, -90, -90, 0]}\n  target:"),
+    ("reserved name", _replace("  target:", f"  start_hover: {_HOME}\n  target:"),
      "poses.start_hover: 'start_hover' is reserved"),
-    ("number as text", _replace("hover_m: 0.10", "hover_m: '0.1'"), "hover_m: expected a number, got text '0.1'"),
-    ("yes as number", _replace("hover_m: 0.10", "hover_m: yes"), "hover_m: expected a number, got true"),
-    ("sequence name", _replace("sequence: place_and_mark", "sequence: square"),
-     "sequence: expected 'place_and_mark' or a list of steps"),
-    ("unused gesture", _replace("sequence: place_and_mark", "sequence: [{ptp: start}]"),
-     "gesture: an explicit sequence runs only its steps"),
-    ("zero-length lin", _replace("sequence: place_and_mark", "sequence: [{ptp: gesture}, {ptp: start}, {lin: start}]"),
+    ("number as text", _replace("hover_m: 0.10", "hover_m: '0.1'"),
+     "hover_m: expected a number, got text '0.1'"),
+    ("yes as number", _replace("hover_m: 0.10", "hover_m: yes"),
+     "hover_m: expected a number, got true"),
+    ("sequence name", _seq("square"), "sequence: expected 'place_and_mark' or a list of steps"),
+    ("unused gesture", _seq("[{ptp: start}]"), "gesture: an explicit sequence runs only its steps"),
+    ("zero-length lin", _seq("[{ptp: gesture}, {ptp: start}, {lin: start}]"),
      "sequence[2]: lin from 'start' to itself"),
 ]
 
 
-@pytest.mark.parametrize("text,expected", [(t, e) for _, t, e in MALFORMED], ids=[n for n, _, _ in MALFORMED])
+@pytest.mark.parametrize(
+    "text,expected", [(t, e) for _, t, e in MALFORMED], ids=[n for n, _, _ in MALFORMED]
+)
 def test_malformed_input_is_one_clear_line(text: str, expected: str) -> None:
     with pytest.raises(TaskError) as info:
         parse_task(text, "tasks/x.yaml")

@@ -62,21 +62,25 @@ ARMATURE_KG_M2: tuple[float, ...] = (0.1, 0.1, 0.1, 0.03, 0.03, 0.03)
 # compensate it, so it shows up as a small velocity-dependent tracking error.
 DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 
-# Marker tip / table contact (explicit <pair>). MuJoCo's soft contact is a spring-damper in
-# acceleration units: solref = (timeconst 0.05 s, dampratio 1) with a constant impedance
-# solimp = (0.5, 0.5, ...) gives a reference acceleration 1/(0.5 * 0.05)^2 = 1600 m/s^2 per m of
-# penetration and a force of k * m_eff * d / (1 - d) ~ 1600 * m_eff per m. With the pen-down
-# arm's effective mass at the tip of a few kg that is a few N per mm, like a felt-tip marker
-# pressed on paper (measured in the tests: see test_plant.py). The force per mm scales with the
-# effective mass, so it varies somewhat across the workspace.
-MARKER_SOLREF: tuple[float, float] = (0.05, 1.0)
+# Marker tip / table contact (explicit <pair>), tuned so that a pen pressed 1 mm into the table
+# pushes back with a few N, like a felt-tip marker on paper. MuJoCo's soft contact is a
+# spring-damper in acceleration units, turned into a force through its approximation of the
+# contact's inverse inertia, which comes from the bodies' inverse weights at qpos0
+# (body_invweight0): the force per mm therefore does not depend on the arm's posture, but it
+# does on the robot's inertials. With timeconst 0.3 s, dampratio 1 and a constant impedance
+# d = 0.5 (solimp 0.5 0.5) the UR5 model gives 4.1 N per mm of penetration (measured: 3.8 N when
+# the servo commands the tool point 1 mm below the table, the tip then sits 0.94 mm in) and a
+# contact damping of ~1.2 N per mm/s. The large timeconst is what makes it this soft; the servo
+# (~60-100 N/mm at the tool) dominates the motion, the contact only sets the pressing force.
+MARKER_SOLREF: tuple[float, float] = (0.3, 1.0)
 MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.5, 0.5, 0.001, 0.5, 2.0)
 # Felt tip on paper: sliding friction ~0.2 (our estimate); small torsional / rolling friction.
 MARKER_FRICTION: tuple[float, float, float, float, float] = (0.2, 0.2, 0.005, 0.0001, 0.0001)
 
-# Default servo bandwidth (Hz) and the configuration whose mass-matrix diagonal sets the gains.
+# Default servo bandwidth (Hz) at each joint's lightest inertia (see default_gains).
 SERVO_BANDWIDTH_HZ = 30.0
-# Pen-down "home" posture: upper arm up, forearm forward, wrist pointing down.
+# Pen-down "home" posture (upper arm up, forearm forward, wrist pointing down): the typical
+# posture; part of the gain-design sample and where default_gains quotes its bandwidths.
 GAIN_CONFIGURATION_RAD: tuple[float, ...] = (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0)
 
 _TABLE_HALF_XY_M = 1.0

@@ -34,8 +34,14 @@ def ruckig_duration(q0: ArrayLike, q1: ArrayLike, limits: JointLimits) -> float:
     return _calculate(np.asarray(q0, float), np.asarray(q1, float), limits, "ptp")[1]
 
 
+# ruckig 0.19 occasionally fails its time-synchronization step ("error in step 1") on exact
+# round inputs (seen: 2 rad on joint 1 with 50 rad/s^3 jerk). Shrinking the jerk limit by a hair
+# avoids the degenerate case; the result still respects the limits given.
+_JERK_RETRY_SCALES = (1.0, 1.0 - 1e-9, 1.0 - 1e-6, 1.0 - 1e-3)
+
+
 def _calculate(q0: F64, q1: F64, limits: JointLimits, name: str):  # type: ignore[no-untyped-def]
-    from ruckig import InputParameter, Result, Ruckig, Trajectory
+    from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
     otg = Ruckig(6)
     inp = InputParameter(6)
@@ -47,15 +53,19 @@ def _calculate(q0: F64, q1: F64, limits: JointLimits, name: str):  # type: ignor
     inp.target_acceleration = [0.0] * 6
     inp.max_velocity = limits.velocity_rad_s.tolist()
     inp.max_acceleration = limits.acceleration_rad_s2.tolist()
-    inp.max_jerk = limits.jerk_rad_s3.tolist()
-    traj = Trajectory(6)
-    try:
-        result = otg.calculate(inp, traj)
-    except RuntimeError as err:  # the binding raises RuckigError (a RuntimeError) on bad input
-        raise PlanningError(name, f"ruckig refused the move: {err}") from None
-    if result not in (Result.Working, Result.Finished):
-        raise PlanningError(name, f"ruckig returned {result}")
-    return traj, float(traj.duration)
+    last = ""
+    for scale in _JERK_RETRY_SCALES:
+        inp.max_jerk = (limits.jerk_rad_s3 * scale).tolist()
+        traj = Trajectory(6)
+        try:
+            result = otg.calculate(inp, traj)
+        except RuckigError as err:
+            last = str(err).strip().splitlines()[0]
+            continue
+        if result in (Result.Working, Result.Finished):
+            return traj, float(traj.duration)
+        last = str(result)
+    raise PlanningError(name, f"ruckig could not plan the move ({last})")
 
 
 def plan_ptp(

@@ -55,14 +55,18 @@ def build_sequence(task: Task) -> tuple[Move, ...]:
     already at (a zero-length line). A ``ptp`` to the same pose is kept (it takes no time)."""
     explicit = task.sequence is not None
     steps = (
-        [(s.kind, s.pose) for s in task.sequence] if task.sequence is not None else _default_steps(task)
+        [(s.kind, s.pose) for s in task.sequence]
+        if task.sequence is not None
+        else _default_steps(task)
     )
     moves: list[Move] = []
     seen: dict[str, int] = {}
     current = HOME
     for i, (kind, pose) in enumerate(steps):
         if kind not in KINDS:
-            raise TaskError(f"sequence[{i}]", f"unknown move kind {kind!r}; use ptp or lin", task.source)
+            raise TaskError(
+                f"sequence[{i}]", f"unknown move kind {kind!r}; use ptp or lin", task.source
+            )
         if kind == "lin" and pose == current:
             where = f"sequence[{i}]" if explicit else "sequence"
             raise TaskError(

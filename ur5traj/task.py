@@ -199,7 +199,9 @@ SpeedScale = Annotated[float, Field(gt=0.0, le=1.0)]
 ToolSpeed = Annotated[float, Field(gt=0.0, le=MAX_TOOL_SPEED_M_S)]
 RateHz = Annotated[float, Field(gt=0.0, le=MAX_CONTROL_RATE_HZ)]
 Fraction = Annotated[float, Field(gt=0.0, le=1.0)]
-TaskName = Annotated[str, StringConstraints(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")]
+TaskName = Annotated[
+    str, StringConstraints(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
+]
 
 _RANGES = {
     "hover_m": f"must be > 0 and <= {MAX_HOVER_M} m",
@@ -449,9 +451,9 @@ def _describe(v: Any) -> str:
     if isinstance(v, str):
         return f"text {_short(repr(v))}"
     if isinstance(v, dict):
-        return f"a mapping of {len(v)} keys"
+        return "a mapping" if v else "an empty mapping"
     if isinstance(v, list):
-        return f"a list of {len(v)}"
+        return f"a list of {len(v)}" if v else "an empty list"
     return f"a {type(v).__name__} {_short(repr(v))}"
 
 
@@ -500,7 +502,8 @@ def _dotted(loc: tuple[Any, ...]) -> str:
 def _unknown_key(root: type[BaseModel], loc: tuple[Any, ...]) -> str:
     key = loc[-1]
     parent = _type_at(root, loc[:-1])
-    known = list(parent.model_fields) if isinstance(parent, type) and issubclass(parent, BaseModel) else []
+    is_model = isinstance(parent, type) and issubclass(parent, BaseModel)
+    known = list(parent.model_fields) if is_model else []
     msg = f"unknown key {_short(repr(key))}"
     if isinstance(key, str):
         with_unit = [k for k in known if k.startswith(key + "_")]
@@ -535,8 +538,9 @@ def _translate(root: type[BaseModel], err: Any) -> TaskError:
     if kind == "extra_forbidden":
         return TaskError(_dotted(loc[:-1]), _unknown_key(root, loc))
     item = ""
-    if len(loc) >= 2 and isinstance(last, int) and (loc[-2] in _LENGTHS or str(loc[-2]).startswith("T_")):
-        item = f" (item {last + 1})"  # report a bad number at its list: poses.start.xyz_m
+    in_numbers = len(loc) >= 2 and (loc[-2] in _LENGTHS or str(loc[-2]).startswith("T_"))
+    if in_numbers and isinstance(last, int):
+        item = f" (item {last + 1})"  # a bad number is reported at its list: poses.start.xyz_m
         loc, last = loc[:-1], loc[-2]
     path = _dotted(loc)
     if kind == "finite_number":
@@ -655,7 +659,9 @@ def _validate(root: type[BaseModel], doc: Any) -> Any:
     if doc is None:
         raise TaskError("", "empty task file: expected a mapping with at least poses")
     if not isinstance(doc, dict):
-        raise TaskError("", f"expected a mapping of task keys at the top level, got {_describe(doc)}")
+        raise TaskError(
+            "", f"expected a mapping of task keys at the top level, got {_describe(doc)}"
+        )
     try:
         return root.model_validate(doc)
     except ValidationError as e:
@@ -716,7 +722,9 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
     if task.gesture is not None:
         toward = task.gesture.toward
         if toward not in poses:
-            raise TaskError("gesture.toward", f"no pose named {toward!r}; poses: {', '.join(poses)}")
+            raise TaskError(
+                "gesture.toward", f"no pose named {toward!r}; poses: {', '.join(poses)}"
+            )
         if toward == "home":
             raise TaskError("gesture.toward", "a gesture from home toward home does not move")
     if task.sequence is not None:
@@ -727,7 +735,8 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
             if step.pose not in known:
                 hint = ""
                 if step.pose in DERIVED_POSES:
-                    hint = f" ({step.pose!r} needs {'gesture' if step.pose == 'gesture' else step.pose[:-6]})"
+                    base = "gesture" if step.pose == "gesture" else step.pose.removesuffix("_hover")
+                    hint = f" ({step.pose!r} needs {base})"
                 raise TaskError(
                     f"sequence[{i}].{step.kind}",
                     f"no pose named {step.pose!r}{hint}; known: {', '.join(known)}",
@@ -735,7 +744,8 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
         if task.gesture is not None and all(s.pose != "gesture" for s in task.sequence):
             raise TaskError(
                 "gesture",
-                "an explicit sequence runs only its steps: add {ptp: gesture} to it or remove gesture",
+                "an explicit sequence runs only its steps: "
+                "add {ptp: gesture} to it or remove gesture",
             )
     from ur5traj.sequence import build_sequence  # zero-length lines and the like
 
@@ -804,7 +814,8 @@ def _guarded(source: str, build: Any) -> Task:
     except RecursionError:
         raise TaskError("", "the document is nested too deeply", source) from None
     except Exception as e:  # noqa: BLE001: a task file must never crash the tool
-        raise TaskError("", _one_line(f"could not read the task: {type(e).__name__}: {e}"), source) from None
+        msg = _one_line(f"could not read the task: {type(e).__name__}: {e}")
+        raise TaskError("", msg, source) from None
 
 
 # ----------------------------------------------------------------------------- public API

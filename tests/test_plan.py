@@ -1,0 +1,91 @@
+import numpy as np
+import pytest
+
+from ur5traj import se3
+from ur5traj.kinematics import fk
+from ur5traj.lin import LINE_TOLERANCE_M
+from ur5traj.plan import build_plan
+from ur5traj.ptp import ruckig_duration
+from ur5traj.task import load_task
+
+TASKS = ["tasks/place_and_mark.yaml", "tasks/taught_joints.yaml", "tasks/square.yaml"]
+
+
+@pytest.fixture(scope="module", params=TASKS)
+def plan(request):
+    return build_plan(load_task(request.param))
+
+
+def test_every_sample_within_limits_and_continuous(plan):
+    tr, lim = plan.trajectory, plan.limits
+    assert np.all(np.abs(tr.qd_rad_s) <= lim.velocity_rad_s * (1 + 1e-6))
+    assert np.all(np.abs(tr.qdd_rad_s2) <= lim.acceleration_rad_s2 * (1 + 1e-6))
+    assert np.allclose(np.diff(tr.t_s), tr.dt_s)
+    # continuity: no step in q larger than the velocity limit allows over one period
+    assert np.all(np.abs(np.diff(tr.q_rad, axis=0)) <= lim.velocity_rad_s * tr.dt_s * (1 + 1e-6))
+    for s in plan.segments:
+        if s.kind == "ptp":
+            jerk = np.diff(tr.qdd_rad_s2[s.i_start:s.i_end + 1], axis=0) / tr.dt_s
+            assert np.all(np.abs(jerk) <= lim.jerk_rad_s3 * (1 + 1e-6))
+
+
+def test_segments_end_at_rest_on_their_waypoints(plan):
+    tr = plan.trajectory
+    prev_end = 0
+    for s in plan.segments:
+        assert s.i_start == prev_end
+        prev_end = s.i_end
+        assert np.all(tr.qd_rad_s[s.i_end] == 0.0)
+        goal = plan.poses[s.to_pose].T_base_tool
+        dp, da = se3.pose_error(fk(plan.robot, tr.q_rad[s.i_end]), goal)
+        assert dp <= 1e-6 and da <= 1e-6, s.name
+    assert prev_end == len(tr) - 1
+
+
+def test_lin_segments_straight_and_not_faster_than_tool_speed(plan):
+    tr = plan.trajectory
+    task = plan.task
+    for s in plan.segments:
+        if s.kind != "lin":
+            continue
+        p = fk(plan.robot, tr.q_rad[s.i_start:s.i_end + 1])[:, :3, 3]
+        a, b = p[0], p[-1]
+        ab = b - a
+        u = np.clip((p - a) @ ab / (ab @ ab), 0, 1)
+        assert np.max(np.linalg.norm(p - (a + u[:, None] * ab), axis=-1)) <= LINE_TOLERANCE_M
+        assert s.duration_s >= np.linalg.norm(ab) / task.tool_speed_m_s - 1e-9
+
+
+def test_ptp_durations_are_ruckigs_time_optimal(plan):
+    tr = plan.trajectory
+    for s in plan.segments:
+        if s.kind == "ptp":
+            T = ruckig_duration(tr.q_rad[s.i_start], tr.q_rad[s.i_end], plan.limits)
+            assert T <= s.duration_s < T + tr.dt_s + 1e-9
+
+
+def test_default_sequence_marks_on_the_table():
+    plan = build_plan(load_task("tasks/place_and_mark.yaml"))
+    names = [s.name for s in plan.segments]
+    assert names[0] == "home->gesture" and names[-1] == "target_hover->home"
+    for pose in ("start", "target"):
+        T = plan.poses[pose].T_base_tool
+        assert abs(T[2, 3] - plan.task.table_z_m) < 1e-12
+        hover = plan.poses[f"{pose}_hover"].T_base_tool
+        assert np.allclose(hover[:3, 3] - T[:3, 3], [0, 0, plan.task.hover_m])
+    # gesture is the given fraction of the way from home toward start in joint space
+    g = plan.poses["gesture"].q_rad
+    h, s = plan.poses["home"].q_rad, plan.poses["start"].q_rad
+    assert np.allclose(g, h + plan.task.gesture.fraction * (s - h))
+
+
+def test_speed_scale_slows_the_plan():
+    import dataclasses
+
+    task = load_task("tasks/place_and_mark.yaml")
+    fast = build_plan(task)
+    slow = build_plan(dataclasses.replace(task, speed_scale=0.5))
+    assert np.allclose(slow.limits.velocity_rad_s, 0.5 * fast.limits.velocity_rad_s)
+    ptp_fast = sum(s.duration_s for s in fast.segments if s.kind == "ptp")
+    ptp_slow = sum(s.duration_s for s in slow.segments if s.kind == "ptp")
+    assert ptp_slow == pytest.approx(2 * ptp_fast, rel=0.02)

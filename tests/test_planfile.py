@@ -1,0 +1,80 @@
+import json
+
+import numpy as np
+import pytest
+
+from ur5traj.errors import PlanFileError
+from ur5traj.plan import build_plan
+from ur5traj.planfile import load_plan, plan_to_dict, save_plan
+from ur5traj.task import load_task
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return build_plan(load_task("tasks/place_and_mark.yaml"))
+
+
+def test_round_trip_exact(plan, tmp_path):
+    path = tmp_path / "plan.json"
+    save_plan(plan, path)
+    back = load_plan(path)
+    assert plan_to_dict(back) == plan_to_dict(plan)
+    assert np.array_equal(back.trajectory.q_rad, plan.trajectory.q_rad)
+    assert back.segments == plan.segments
+    assert np.array_equal(back.robot.T_flange_tool, plan.robot.T_flange_tool)
+
+
+def test_contract_keys(plan, tmp_path):
+    save_plan(plan, tmp_path / "plan.json")
+    d = json.loads((tmp_path / "plan.json").read_text())
+    assert d["format"] == "ur5traj-plan" and d["version"] == 1
+    lim = d["robot"]["limits"]
+    assert d["robot"]["name"] == "ur5"
+    for k in ("velocity_rad_s", "acceleration_rad_s2", "jerk_rad_s3", "torque_nm"):
+        assert len(lim[k]) == 6
+    assert np.array(lim["position_rad"]).shape == (6, 2)
+    assert {"home", "start", "target", "start_hover", "target_hover"} <= set(d["poses"])
+    assert len(d["poses"]["start"]["q_rad"]) == 6
+    assert np.array(d["poses"]["start"]["T_base_tool"]).shape == (4, 4)
+    seg = d["segments"][0]
+    assert {"name", "kind", "from", "to", "t_start_s", "t_end_s"} <= set(seg)
+    tr = d["trajectory"]
+    n = len(tr["t_s"])
+    assert tr["dt_s"] == pytest.approx(0.008)
+    assert np.array(tr["q_rad"]).shape == (n, 6) == np.array(tr["qdd_rad_s2"]).shape
+
+
+def _write(tmp_path, d):
+    p = tmp_path / "plan.json"
+    p.write_text(json.dumps(d))
+    return p
+
+
+def test_refuses_other_format_version_and_truncation(plan, tmp_path):
+    d = plan_to_dict(plan)
+    with pytest.raises(PlanFileError, match="format"):
+        load_plan(_write(tmp_path, {**d, "format": "something"}))
+    with pytest.raises(PlanFileError, match="version 2"):
+        load_plan(_write(tmp_path, {**d, "version": 2}))
+    p = tmp_path / "cut.json"
+    p.write_text(json.dumps(d)[:5000])
+    with pytest.raises(PlanFileError, match="not valid JSON"):
+        load_plan(p)
+    with pytest.raises(PlanFileError, match="no such plan"):
+        load_plan(tmp_path / "missing.json")
+
+
+def test_refuses_trajectory_breaking_limits(plan, tmp_path):
+    d = plan_to_dict(plan)
+    k = len(d["trajectory"]["t_s"]) // 3
+    d["trajectory"]["qd_rad_s"][k][1] = 10.0
+    with pytest.raises(PlanFileError, match="joint 2 velocity limit"):
+        load_plan(_write(tmp_path, d))
+    d = plan_to_dict(plan)
+    d["robot"]["limits"]["velocity_rad_s"] = [10.0] * 6
+    with pytest.raises(PlanFileError, match="exceeds the ur5's"):
+        load_plan(_write(tmp_path, d))
+    d = plan_to_dict(plan)
+    d["trajectory"]["q_rad"][k][0] += 0.05  # a hand edit: position jumps, velocity does not
+    with pytest.raises(PlanFileError, match="position and velocity disagree"):
+        load_plan(_write(tmp_path, d))
