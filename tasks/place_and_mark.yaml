@@ -28,7 +28,8 @@ poses:
   # base +y), so the last wrist joint barely turns; [180, 0, 0] points down as well.
   # Both, and the hover points 0.10 m above them, are reached on home's IK branch
   # (shoulder S+, wrist W-, elbow E+) all along the vertical lines between them. Closer to the
-  # base (x > -0.6) the pen-down pose on the table needs joint 4 beyond 135 deg on that branch.
+  # base (x = -0.45, say) the pen-down pose on the table needs joint 4 beyond 135 deg on that
+  # branch, and the IK would pick another wrist branch for the line down: keep x <= -0.6.
   start:  {xyz_m: [-0.65, -0.25, 0.0], rpy_deg: [180, 0, 90]}
   target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]}
 

@@ -3,6 +3,7 @@ against gravity computed independently from the RobotModel, torque limits, conta
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -52,8 +53,6 @@ def _calibrated() -> RobotModel:
     T_base_link0 = se3.make_T(se3.rpy_to_R([0.02, -0.03, 0.7]), [0.1, -0.05, 0.02])
     T_flange_tool = se3.make_T(se3.rpy_to_R([0.1, -0.2, 0.3]), [0.01, -0.02, 0.12])
     robot = UR5.with_dh(cal).with_tool(T_flange_tool)
-    import dataclasses
-
     return dataclasses.replace(robot, T_base_link0=T_base_link0)
 
 
@@ -99,9 +98,9 @@ def test_sites_match_fk_exactly(robot: RobotModel) -> None:
 def test_tool_pose_is_current_after_steps() -> None:
     plant = Plant(UR5_PEN, table_z_m=-1.0)
     plant.reset(POSE, qd_rad_s=[0.5, -0.3, 0.4, 1.0, -1.0, 2.0])
-    for _ in range(50):
-        plant.step(POSE, ZERO6)
-    assert np.max(np.abs(plant.q - POSE)) > 1e-3  # it moved
+    for _ in range(30):
+        plant.step(POSE + 0.05, ZERO6)
+    assert np.min(np.abs(plant.q - POSE)) > 1e-2  # every joint moved
     np.testing.assert_allclose(plant.tool_pose(), fk(UR5_PEN, plant.q), atol=1e-9)
     np.testing.assert_allclose(plant.frame_poses(), fk_frames(UR5_PEN, plant.q), atol=1e-9)
 
@@ -262,20 +261,23 @@ def test_default_gains_are_stable_across_the_workspace() -> None:
         Aq = np.hstack([np.eye(6), np.zeros((6, 6))]) + dt * Av
         worst = max(worst, float(np.max(np.abs(np.linalg.eigvals(np.vstack([Aq, Av]))))))
     assert worst < 0.999
-    # and twice the stiffness (same damping ratio) is still inside the stable region
-    # (documented margin), while 3x the bandwidth is not: the check above can fail
+    # the check can fail: three times the bandwidth is unstable with the arm upright
     fast = default_gains(UR5_PEN, bandwidth_hz=90.0)
     d.qpos[:] = UPRIGHT
     mujoco.mj_forward(m, d)
     M = np.zeros((6, 6))
     mujoco.mj_fullM(m, d, M)
     Minv = np.linalg.inv(M)
-    Av = np.hstack([-dt * Minv @ np.diag(fast.kp_nm_rad), np.eye(6) - dt * Minv @ np.diag(fast.kd_nm_s_rad)])
+    Av = np.hstack(
+        [-dt * Minv @ np.diag(fast.kp_nm_rad), np.eye(6) - dt * Minv @ np.diag(fast.kd_nm_s_rad)]
+    )
     Aq = np.hstack([np.eye(6), np.zeros((6, 6))]) + dt * Av
     assert np.max(np.abs(np.linalg.eigvals(np.vstack([Aq, Av])))) > 1.0
 
 
-@pytest.mark.parametrize("q0", [UPRIGHT, HOME, ZERO6, POSE], ids=["upright", "home", "zero", "pose"])
+@pytest.mark.parametrize(
+    "q0", [UPRIGHT, HOME, ZERO6, POSE], ids=["upright", "home", "zero", "pose"]
+)
 def test_servo_settles_from_an_offset(q0: np.ndarray) -> None:
     plant = Plant(UR5_PEN, table_z_m=-1.0)
     plant.reset(q0 + 0.01 * np.array([1, -1, 1, -1, 1, -1]))
@@ -288,25 +290,21 @@ def test_servo_settles_from_an_offset(q0: np.ndarray) -> None:
 def test_inertia_feedforward_improves_tracking() -> None:
     """A 1 Hz, 0.3 rad sinusoid on every joint: the M(q) qdd feedforward cuts the error."""
     w = 2 * np.pi * 1.0
+
+    def ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, c = math.sin(w * t), math.cos(w * t)
+        return POSE + 0.3 * s, np.full(6, 0.3 * w * c), np.full(6, -0.3 * w * w * s)
+
     errs = []
     for use_qdd in (False, True):
         plant = Plant(UR5_PEN, table_z_m=-1.0)
-        plant.reset(POSE, qd_rad_s=0.3 * w * np.ones(6))
+        q0, qd0, _ = ref(0.0)
+        plant.reset(q0, qd0)
         worst = 0.0
-        for k in range(1, 1001):
-            t = k * plant.physics_dt_s
-            q_c = POSE + 0.3 * np.sin(w * t)
-            qd_c = 0.3 * w * np.cos(w * t) * np.ones(6)
-            qdd_c = -0.3 * w * w * np.sin(w * t) * np.ones(6)
-            # the servo acts at the start of the step: command the state of that instant
-            t0 = t - plant.physics_dt_s
-            info = plant.step(
-                POSE + 0.3 * np.sin(w * t0),
-                0.3 * w * np.cos(w * t0) * np.ones(6),
-                -0.3 * w * w * np.sin(w * t0) * np.ones(6) if use_qdd else None,
-            )
-            worst = max(worst, float(np.max(np.abs(info.q_rad - q_c))))
-            del qd_c, qdd_c
+        for k in range(1000):
+            q_c, qd_c, qdd_c = ref(k * plant.physics_dt_s)
+            info = plant.step(q_c, qd_c, qdd_c if use_qdd else None)
+            worst = max(worst, float(np.max(np.abs(info.q_rad - ref(info.time_s)[0]))))
         errs.append(worst)
     assert errs[1] < 0.5 * errs[0]
     assert errs[0] < 0.02

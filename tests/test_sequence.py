@@ -64,7 +64,8 @@ def test_default_without_gesture_has_8_moves() -> None:
 def test_lines_only_between_a_pose_and_its_hover_point() -> None:
     for m in build_sequence(_task()):
         if m.kind == "lin":
-            assert {m.from_pose, m.to_pose} in ({"start", "start_hover"}, {"target", "target_hover"})
+            pair = {m.from_pose, m.to_pose}
+            assert pair in ({"start", "start_hover"}, {"target", "target_hover"})
 
 
 def test_explicit_square_sequence() -> None:
@@ -108,7 +109,8 @@ def test_zero_length_lin_raises_at_its_step() -> None:
 
 
 def test_zero_length_ptp_is_kept() -> None:
-    task = dataclasses.replace(_task(), gesture=None, sequence=(Step("ptp", "home"), Step("ptp", "start")))
+    seq = (Step("ptp", "home"), Step("ptp", "start"))
+    task = dataclasses.replace(_task(), gesture=None, sequence=seq)
     moves = build_sequence(task)
     assert [(m.from_pose, m.to_pose) for m in moves] == [("home", "home"), ("home", "start")]
 

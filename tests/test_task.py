@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from ur5traj.errors import TaskError
 from ur5traj.kinematics import fk
 from ur5traj.robot import UR5
-from ur5traj.task import Task, load_task, parse_task, task_from_dict
+from ur5traj.task import PoseSpec, Task, load_task, parse_task, task_from_dict
 
 TASKS = Path(__file__).resolve().parent.parent / "tasks"
 EXAMPLES = ["place_and_mark.yaml", "taught_joints.yaml", "square.yaml"]
@@ -67,7 +67,8 @@ def test_example_contents() -> None:
     )
     square = load_task(TASKS / "square.yaml")
     assert "start" not in square.poses and square.sequence is not None
-    assert [(s.kind, s.pose) for s in square.sequence][:2] == [("ptp", "above_a"), ("lin", "corner_a")]
+    steps = [(s.kind, s.pose) for s in square.sequence]
+    assert steps[:2] == [("ptp", "above_a"), ("lin", "corner_a")]
 
 
 def test_defaults_and_name_from_file(tmp_path: Path) -> None:
@@ -93,6 +94,21 @@ def test_values_are_read_only() -> None:
 # ----------------------------------------------------------------------------- transforms
 
 
+def _start_pose(pose: str) -> PoseSpec:
+    """The start pose parsed from MINIMAL with its start line replaced by ``pose``."""
+    old = "start: {xyz_m: [-0.65, -0.25, 0.0], rpy_deg: [180, 0, 0]}"
+    return parse_task(MINIMAL.replace(old, f"start: {pose}")).poses["start"]
+
+
+def _rot(axis: int, deg: float) -> np.ndarray:
+    """Elementary rotation about x (0), y (1) or z (2), written out independently of se3."""
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m = np.eye(3)
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
 def test_rpy_180_0_0_points_tool_z_down() -> None:
     T = parse_task(MINIMAL).poses["start"].T_base_tool
     # Roll pi about the fixed x axis: x stays, y and z flip.
@@ -102,52 +118,44 @@ def test_rpy_180_0_0_points_tool_z_down() -> None:
 
 
 def test_rpy_is_fixed_axes_xyz() -> None:
-    text = MINIMAL.replace("rpy_deg: [180, 0, 0]}\n  target", "rpy_deg: [0, 0, 90]}\n  target")
-    R = parse_task(text.replace("0.0], rpy_deg: [0, 0, 90]", "0.3], rpy_deg: [0, 0, 90]")).poses[
-        "start"
-    ].T_base_tool[:3, :3]
+    R = _start_pose("{xyz_m: [-0.65, -0.25, 0.3], rpy_deg: [0, 0, 90]}").T_base_tool[:3, :3]
     assert np.allclose(R @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)  # yaw 90: x -> y
-    text = MINIMAL.replace("[-0.65, -0.25, 0.0], rpy_deg: [180, 0, 0]", "[-0.65, -0.25, 0.3], rpy_deg: [30, 20, 10]")
-    R = parse_task(text).poses["start"].T_base_tool[:3, :3]
-
-    def rot(axis: int, deg: float) -> np.ndarray:
-        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-        i, j = [(1, 2), (2, 0), (0, 1)][axis]
-        m = np.eye(3)
-        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
-        return m
-
-    assert np.allclose(R, rot(2, 10) @ rot(1, 20) @ rot(0, 30), atol=1e-14)
+    R = _start_pose("{xyz_m: [-0.65, -0.25, 0.3], rpy_deg: [30, 20, 10]}").T_base_tool[:3, :3]
+    assert np.allclose(R, _rot(2, 10) @ _rot(1, 20) @ _rot(0, 30), atol=1e-14)
 
 
 def test_quaternion_matches_rpy_and_is_normalised() -> None:
-    text = MINIMAL.replace("rpy_deg: [180, 0, 0]}\n  target", "quat_xyzw: [1.0005, 0, 0, 0]}\n  target")
-    T = parse_task(text).poses["start"].T_base_tool
+    T = _start_pose("{xyz_m: [-0.65, -0.25, 0.0], quat_xyzw: [1.0005, 0, 0, 0]}").T_base_tool
     assert np.allclose(T[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-12)
     assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-14)
+    half = math.sqrt(0.5)  # 90 deg about z
+    R = _start_pose(f"{{xyz_m: [0, 0, 0.3], quat_xyzw: [0, 0, {half}, {half}]}}").T_base_tool
+    assert np.allclose(R[:3, :3], _rot(2, 90), atol=1e-15)
 
 
-def test_joints_deg_and_rad_agree_and_tool_offset() -> None:
+def test_joints_deg_and_rad_agree() -> None:
     deg = parse_task(MINIMAL).poses["home"].joints_rad
-    rad = parse_task(
-        MINIMAL.replace("joints_deg: [0, -90, 90, -90, -90, 0]", f"joints_rad: {np.radians([0, -90, 90, -90, -90, 0]).tolist()}")
-    ).poses["home"].joints_rad
-    assert deg == pytest.approx(rad, abs=1e-15)
+    rad = np.radians([0, -90, 90, -90, -90, 0]).tolist()
+    text = MINIMAL.replace("joints_deg: [0, -90, 90, -90, -90, 0]", f"joints_rad: {rad}")
+    assert parse_task(text).poses["home"].joints_rad == pytest.approx(deg, abs=1e-15)
+    assert deg[1] == -math.pi / 2
+
+
+def test_tool_offset_reaches_the_robot() -> None:
     task = parse_task(MINIMAL + "tool: {xyz_m: [0, 0.01, 0.12], rpy_deg: [0, 0, 90]}\n")
     assert task.T_flange_tool[:3, 3].tolist() == [0.0, 0.01, 0.12]
+    assert np.allclose(task.T_flange_tool[:3, :3], _rot(2, 90), atol=1e-15)
     q = np.radians([10, -70, 80, -100, -90, 30])
-    flange = fk(UR5, q)
-    assert np.allclose(fk(task.robot(), q), flange @ task.T_flange_tool, atol=1e-15)
+    assert np.allclose(fk(task.robot(), q), fk(UR5, q) @ task.T_flange_tool, atol=1e-15)
 
 
 def test_exponent_floats_and_anchors_are_read() -> None:
-    text = MINIMAL.replace(
-        "rpy_deg: [180, 0, 0]}\n  target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 0]}",
-        "rpy_deg: &down [180, 0, 0]}\n  target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: *down}",
-    )
+    text = MINIMAL.replace("rpy_deg: [180, 0, 0]}", "rpy_deg: &down [180, 0, 0]}", 1)
+    text = text.replace("rpy_deg: [180, 0, 0]}", "rpy_deg: *down}")
     task = parse_task(text + "hover_m: 5e-2\n")
     assert task.hover_m == 0.05
-    assert np.array_equal(task.poses["start"].T_base_tool[:3, :3], task.poses["target"].T_base_tool[:3, :3])
+    start, target = task.poses["start"].T_base_tool, task.poses["target"].T_base_tool
+    assert np.array_equal(start[:3, :3], target[:3, :3])
 
 
 # ----------------------------------------------------------------------------- round trip
@@ -344,7 +352,9 @@ _docs = st.recursive(
     _scalars,
     lambda inner: st.one_of(
         st.lists(inner, max_size=6),
-        st.dictionaries(st.one_of(st.sampled_from(_KEYS), st.text(max_size=5), st.integers()), inner, max_size=6),
+        st.dictionaries(
+            st.one_of(st.sampled_from(_KEYS), st.text(max_size=5), st.integers()), inner, max_size=6
+        ),
     ),
     max_leaves=25,
 )
@@ -395,7 +405,10 @@ def test_mutated_valid_task_raises_only_task_error(data: st.DataObject) -> None:
     _parse_only_task_errors(yaml.safe_dump(doc, sort_keys=False))
 
 
+_YAML_CHARS = "poses:home{}[]-,&*!|>'\"#\t\n 0123456789.e_"
+
+
 @settings(max_examples=150, deadline=None)
-@given(st.text(alphabet=st.sampled_from(list("poses:home{}[]-,&*!|>'\"#\t\n 0123456789.e_")), max_size=80))
+@given(st.text(alphabet=st.sampled_from(list(_YAML_CHARS)), max_size=80))
 def test_random_text_raises_only_task_error(text: str) -> None:
     _parse_only_task_errors(text)

@@ -23,14 +23,16 @@ Model layout (classic DH, exact):
   i.e. r behind the tool point along the tool z axis (the pen's approach direction), so that the
   sphere's surface passes through the tool point: "tool point at the table height" means the
   pen tip just touches. A visual-and-collision shaft ``marker_shaft`` (radius r/2) runs from the
-  flange to the sphere centre when the tool offset is non-zero; with radius r/2 it stays r/2
-  above the table while the tip is pressed in up to r/2.
-- The table: a box ``table`` 2 m x 2 m x 20 mm centred on the base axis whose top surface is at
-  ``table_z_m``. Geoms of the base and of link 1 never collide (their height cannot change with
-  q: the base sits on the table visually). Links do not collide with each other (contype bit 2
-  with conaffinity 0); every other link geom and the shaft collide with the table (default
-  contact parameters); the tip collides with the table only through the explicit contact pair
-  below, so its contact parameters are its own.
+  flange to the sphere centre when the tool offset is non-zero; its end stays clear of the table
+  while the tip is pressed in by less than r/2 (2 mm by default).
+- The marker has no mass of its own: the model's total mass is the sum of the robot's link
+  masses (plus ``payload_kg``, a point mass at the tool point).
+- The table: a box ``table`` 2 m x 2 m x 20 mm centred under the base frame's origin whose top
+  surface is at ``table_z_m``. Geoms of the base and of link 1 never collide (their height
+  cannot change with q: the base sits on the table visually). Links do not collide with each
+  other (contype bit 2 with conaffinity 0); every other link geom and the shaft collide with the
+  table (default contact parameters); the tip collides with the table only through the explicit
+  contact pair ``marker_table``, so its contact parameters are its own.
 """
 
 from __future__ import annotations
@@ -68,10 +70,11 @@ DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 # contact's inverse inertia, which comes from the bodies' inverse weights at qpos0
 # (body_invweight0): the force per mm therefore does not depend on the arm's posture, but it
 # does on the robot's inertials. With timeconst 0.3 s, dampratio 1 and a constant impedance
-# d = 0.5 (solimp 0.5 0.5) the UR5 model gives 4.1 N per mm of penetration (measured: 3.8 N when
-# the servo commands the tool point 1 mm below the table, the tip then sits 0.94 mm in) and a
-# contact damping of ~1.2 N per mm/s. The large timeconst is what makes it this soft; the servo
-# (~60-100 N/mm at the tool) dominates the motion, the contact only sets the pressing force.
+# d = 0.5 (solimp 0.5 0.5) the UR5 model gives about 4-5 N per mm of penetration (measured with
+# the servo commanding the tool point 1 mm below the table: the tip sits 0.94 mm in and pushes
+# 3.8 N, 4.1 N/mm at four places across the table; 2 mm below: 1.86 mm in, 8.9 N). The large
+# timeconst is what makes it this soft; the servo (~60 N/mm at the tool in that posture)
+# dominates the motion, the contact only sets the pressing force.
 MARKER_SOLREF: tuple[float, float] = (0.3, 1.0)
 MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.5, 0.5, 0.001, 0.5, 2.0)
 # Felt tip on paper: sliding friction ~0.2 (our estimate); small torsional / rolling friction.
@@ -81,7 +84,14 @@ MARKER_FRICTION: tuple[float, float, float, float, float] = (0.2, 0.2, 0.005, 0.
 SERVO_BANDWIDTH_HZ = 30.0
 # Pen-down "home" posture (upper arm up, forearm forward, wrist pointing down): the typical
 # posture; part of the gain-design sample and where default_gains quotes its bandwidths.
-GAIN_CONFIGURATION_RAD: tuple[float, ...] = (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0)
+GAIN_CONFIGURATION_RAD: tuple[float, ...] = (
+    0.0,
+    -np.pi / 2,
+    np.pi / 2,
+    -np.pi / 2,
+    -np.pi / 2,
+    0.0,
+)
 
 _TABLE_HALF_XY_M = 1.0
 _TABLE_THICKNESS_M = 0.02
@@ -302,8 +312,8 @@ def _nominal_model(robot: RobotModel, *, table_z_m: float, physics_dt_s: float) 
     return model
 
 
-# Samples of joints 2..6 used to find each joint's lightest inertia (M_ii depends only on the
-# joints after i). Fixed seed: the default gains are a deterministic function of the robot.
+# Random postures used to find each joint's lightest inertia (M_ii depends only on the joints
+# after i). Fixed seed: the default gains are a deterministic function of the robot.
 _GAIN_SAMPLES = 1000
 _GAIN_SEED = 20260101
 
@@ -342,12 +352,16 @@ def default_gains(
     :func:`design_inertia_kg_m2`. Why the lightest and not a typical posture: the servo's PD
     torque is computed from the measured state once per physics step (explicit in time), so a
     fixed gain tuned on a heavy posture becomes too fast where the inertia is small (for the UR5
-    the base's M_11 runs from 0.27 kg m^2 with the arm upright to 3.8 kg m^2 stretched). Gains
+    the base's M_11 runs from 0.28 kg m^2 with the arm upright to 3.8 kg m^2 stretched). Gains
     tuned on the typical pen-down posture at 25-30 Hz, critically damped, go unstable at 1 kHz
-    with the arm upright; tuned on the lightest inertia at 30 Hz the loop is stable everywhere
-    sampled up to ~45 Hz (1.5x margin in bandwidth). Where the arm is heavier the loop is
-    slower and more under-damped: at the pen-down home posture the UR5's joints run at about
-    16, 17, 25, 29, 30, 30 Hz.
+    with the arm upright; tuned on the lightest inertia the loop stays stable at every sampled
+    posture up to 40 Hz and goes unstable by 45 Hz, so 30 Hz leaves a 1.3x margin in bandwidth
+    (1.8x in stiffness). Where the arm is heavier the loop is slower and less damped: at the
+    pen-down home posture the UR5's joints run at about 16, 17, 25, 29, 30, 30 Hz.
+
+    UR5 with the defaults: J = [0.282, 0.733, 0.571, 0.0474, 0.0342, 0.0301] kg m^2,
+    kp = [10009, 26055, 20274, 1684, 1215, 1071] N m/rad,
+    kd = [106, 276, 215, 17.9, 12.9, 11.4] N m s/rad.
     """
     if not bandwidth_hz > 0.0:
         raise PlantConfigError("bandwidth_hz", bandwidth_hz, "must be > 0")
@@ -381,11 +395,18 @@ class MarkerContact(NamedTuple):
 
 
 class Plant:
-    """The UR5 in MuJoCo with its firmware joint servo running at the physics rate.
+    """The arm in MuJoCo with its firmware joint servo running at the physics rate.
 
     ``payload_kg`` hangs an UNMODELLED point mass at the tool point: the simulated arm carries
     it, the servo's feedforward (computed on a second, payload-free "nominal" model) does not
-    know it. ``torque_scale`` scales the torque limits (weaker motors).
+    know it. ``torque_scale`` scales the torque limits (weaker motors). ``gains`` default to
+    :func:`default_gains` of the robot.
+
+    State queries (:attr:`q`, :attr:`qd`, :meth:`tool_pose`, :meth:`frame_poses`) describe the
+    current state; contact queries (:meth:`marker_contact`, :meth:`robot_table_contact`) describe
+    the contacts that acted during the last step (after :meth:`reset`: those of the reset state
+    with zero motor torque). ``model``, ``data`` and ``mjcf`` are exposed read-only by
+    convention, for recording and tests.
     """
 
     def __init__(
@@ -566,7 +587,8 @@ class Plant:
     def _update_tool_wrench(self) -> None:
         d = self.data
         f = self._tool_force
-        assert f is not None
+        if f is None:
+            return
         arm = d.site_xpos[self._site_tool] - d.xipos[self._body_flange]
         self._force6[:3] = f
         self._force6[3:] = np.cross(arm, f)
@@ -613,28 +635,19 @@ class Plant:
         """Contact between the marker tip and the table that acted during the last step (or at
         the reset state): whether, the total normal force (N) and the force-weighted contact
         point (3,) in the base frame (NaN when there is no contact)."""
-        total = 0.0
-        point = np.zeros(3)
-        found = False
-        f6 = np.zeros(6)
-        for i, other in self._table_contacts():
-            if other != self._geom_tip:
-                continue
-            found = True
-            mujoco.mj_contactForce(self.model, self.data, i, f6)
-            fn = max(float(f6[0]), 0.0)
-            total += fn
-            point += fn * self.data.contact[i].pos
-        if not found:
+        tip = [i for i, other in self._table_contacts() if other == self._geom_tip]
+        if not tip:
             return MarkerContact(False, 0.0, np.full(3, np.nan))
-        if total > 0.0:
-            point /= total
-        else:
-            point = np.mean(
-                [self.data.contact[i].pos for i, o in self._table_contacts() if o == self._geom_tip],
-                axis=0,
-            )
-        return MarkerContact(True, total, point)
+        f6 = np.zeros(6)
+        forces = np.empty(len(tip))
+        points = np.empty((len(tip), 3))
+        for k, i in enumerate(tip):
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
+            forces[k] = max(float(f6[0]), 0.0)  # normal component, contact frame row 0
+            points[k] = self.data.contact[i].pos
+        total = float(forces.sum())
+        weights = forces / total if total > 0.0 else np.full(len(tip), 1.0 / len(tip))
+        return MarkerContact(True, total, weights @ points)
 
     def robot_table_contact(self) -> str | None:
         """Name of a robot geom other than the marker tip touching or penetrating the table in

@@ -471,7 +471,12 @@ def plot_run(path: str | os.PathLike[str], plan: Plan, run: RunLog) -> None:
 
     fig = Figure(figsize=(12, 9), dpi=100, layout="constrained")
     ax_q, ax_p, ax_tau = fig.subplots(3, 1, sharex=True)
-    status = "completed" if run.completed else ("stopped" if run.stop else "not completed")
+    if run.completed:
+        status = "completed"
+    elif run.stop is not None:
+        status = f"protective stop ({run.stop.reason}) at t = {run.stop.t_s:.3f} s"
+    else:
+        status = "interrupted" if run.interrupted else "not completed"
     fig.suptitle(f"ur5traj run: controller {run.controller}, mode {run.mode}, {status}")
 
     err_deg = np.degrees(run.q_ref_rad - run.q_rad)
@@ -481,7 +486,9 @@ def plot_run(path: str | os.PathLike[str], plan: Plan, run: RunLog) -> None:
     ax_q.set_title("joint tracking error", loc="left", fontsize=10)
     ax_q.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
 
-    ax_p.plot(t, 1e3 * run.tool_error_m, color="#d62728", linewidth=1.2, label="tool error", **style)
+    ax_p.plot(
+        t, 1e3 * run.tool_error_m, color="#d62728", linewidth=1.2, label="tool error", **style
+    )
     ax_p.set_ylabel("tool error (mm)")
     ax_p.set_title("tool point distance from reference", loc="left", fontsize=10)
     ax_f = ax_p.twinx()
@@ -503,23 +510,26 @@ def plot_run(path: str | os.PathLike[str], plan: Plan, run: RunLog) -> None:
     ax_tau.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
 
     axes = (ax_q, ax_p, ax_tau)
+    label_box = {"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 1.0}
     for g in _groups(plan, run):
         x = t[g.i_first]
         for ax in axes:
             ax.axvline(x, color=_BOUNDARY_COLOR, linewidth=0.8, zorder=0)
-        ax_q.text(x, 1.0, f" {g.name}", transform=ax_q.get_xaxis_transform(), rotation=60,
-                  fontsize=7, va="bottom", ha="left", color="0.35", clip_on=False)
+        ax_q.text(x, 0.98, f" {g.name}", transform=ax_q.get_xaxis_transform(), rotation=90,
+                  fontsize=7, va="top", ha="left", color="0.3", bbox=label_box, zorder=5)
+    span = float(t[-1] - t[0])
     if run.stop is not None:
         for ax in axes:
             ax.axvline(run.stop.t_s, color=_STOP_COLOR, linewidth=1.5)
-        ax_tau.text(run.stop.t_s, 0.02, f" stop: {run.stop.reason}",
-                    transform=ax_tau.get_xaxis_transform(), color=_STOP_COLOR, fontsize=9,
-                    ha="right", va="bottom", fontweight="bold")
-    if m == 1 or t[-1] <= t[0]:
+        ax_p.text(run.stop.t_s, 0.97, f"protective stop: {run.stop.reason} ",
+                  transform=ax_p.get_xaxis_transform(), color=_STOP_COLOR, fontsize=9,
+                  ha="right", va="top", fontweight="bold", bbox=label_box, zorder=5)
+    if span <= 0.0:
         half = max(run.dt_s, 1e-3)
         ax_tau.set_xlim(t[0] - half, t[0] + half)
     else:
-        ax_tau.set_xlim(t[0], t[-1])
+        margin = 0.01 * span if run.stop is not None else 0.0
+        ax_tau.set_xlim(t[0], t[-1] + margin)
     for ax in axes:
         ax.grid(True, alpha=0.3)
 

@@ -21,7 +21,7 @@ import types
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Union, get_args, get_origin
+from typing import Annotated, Any, ClassVar, Union, cast, get_args, get_origin
 
 import numpy as np
 import yaml
@@ -38,7 +38,9 @@ from pydantic import (
 
 from ur5traj import se3
 from ur5traj.errors import TaskError
+from ur5traj.kinematics import fk
 from ur5traj.robot import BUILTIN_ROBOTS, RobotModel, builtin_robot
+from ur5traj.sequence import build_sequence
 
 F64 = NDArray[np.float64]
 
@@ -161,8 +163,7 @@ class Task:
             if p.joints_rad is not None:
                 poses[name] = {"q_rad": [float(x) for x in p.joints_rad]}
             else:
-                assert p.T_base_tool is not None  # PoseSpec invariant, not input
-                poses[name] = {"T_base_tool": p.T_base_tool.tolist()}
+                poses[name] = {"T_base_tool": cast(F64, p.T_base_tool).tolist()}
         return {
             "name": self.name,
             "robot": self.robot_name,
@@ -707,12 +708,9 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
                     f"joint {j + 1} at {math.degrees(q[j]):.1f} deg is outside its limits "
                     f"[{math.degrees(lo[j]):.0f}, {math.degrees(hi[j]):.0f}] deg",
                 )
-            from ur5traj.kinematics import fk
-
             z = float(fk(robot, q)[2, 3])
         else:
-            assert p.T_base_tool is not None  # PoseSpec invariant
-            z = float(p.T_base_tool[2, 3])
+            z = float(cast(F64, p.T_base_tool)[2, 3])
         if z < task.table_z_m - TABLE_TOL_M:
             raise TaskError(
                 path,
@@ -747,9 +745,7 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
                 "an explicit sequence runs only its steps: "
                 "add {ptp: gesture} to it or remove gesture",
             )
-    from ur5traj.sequence import build_sequence  # zero-length lines and the like
-
-    build_sequence(task)
+    build_sequence(task)  # zero-length lines and the like
 
 
 def _task_from_file_model(m: _TaskFile, default_name: str, source: str) -> Task:
@@ -837,11 +833,15 @@ def parse_task(text: str, source: str = "<string>", *, default_name: str = "task
 
 def load_task(path: str | os.PathLike[str]) -> Task:
     """Read and validate the task file at ``path``; its name defaults to the file stem."""
-    source = os.fspath(path)
-    p = Path(source)
-    if not p.exists():
+    try:
+        source = os.fspath(path)
+        p = Path(source)
+        missing, is_dir = not p.exists(), p.is_dir()
+    except (TypeError, ValueError) as e:  # not a path, or a NUL byte in it
+        raise TaskError("", _one_line(f"not a valid file path: {e}"), str(path)) from None
+    if missing:
         raise TaskError("", "no such file", source)
-    if p.is_dir():
+    if is_dir:
         raise TaskError("", "is a directory, expected a YAML task file", source)
     try:
         text = p.read_text(encoding="utf-8")

@@ -1,0 +1,194 @@
+"""Controllers that run at the plan's control rate and turn the reference and the measured state
+into joint setpoints ``(q, qd, qdd)`` for the firmware joint servo (zero-order hold; the servo
+extrapolates ``q + qd tau + qdd tau^2 / 2`` within the cycle, as UR's firmware interpolates).
+
+- :class:`JointPD`: joint trajectory tracking: the plan's q, qd, qdd are the setpoints and the
+  servo's PD closes the loop.
+- :class:`ResolvedRate`: the seeds' resolved-rate control on the tool pose with a P term:
+  body twist ``V = Ad(E) V_ref + K xi``, ``xi = log(T^-1 T_ref)``, joint velocity by damped least
+  squares of the body Jacobian, plus a joint-centring term in its nullspace; setpoints are
+  integrated from it.
+- :class:`JacobianTranspose`: the seeds' gradient control: the same error through ``J_b^T`` with
+  a gain, plus the plan's joint velocity as feedforward.
+
+Regulation (``--mode regulate``, no timed plan) is :func:`regulate_step`: the seeds' own
+``q_{k+1} = q_k - K dt J_b^-1 xi_k`` (or ``J_b^T``) towards one waypoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ur5traj import se3
+from ur5traj.kinematics import base_to_body, fk_and_jacobian_base
+from ur5traj.robot import RobotModel
+
+F64 = NDArray[np.float64]
+
+CONTROLLERS = ("pd", "rate", "gradient")
+
+
+class Reference(NamedTuple):
+    """The plan at one control sample."""
+
+    q_rad: F64  # (6,)
+    qd_rad_s: F64  # (6,)
+    qdd_rad_s2: F64  # (6,)
+    T_base_tool: F64  # (4, 4)
+    body_twist: F64  # (6,) [v; w] in the tool frame
+
+
+class Setpoint(NamedTuple):
+    q_rad: F64
+    qd_rad_s: F64
+    qdd_rad_s2: F64
+
+
+class Controller(Protocol):
+    name: str
+
+    def reset(self, q_rad: F64) -> None: ...
+
+    def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint: ...
+
+
+def dls_solve(J: F64, v: F64, damping: float) -> F64:
+    """Damped least squares ``J^T (J J^T + damping^2 I)^-1 v``."""
+    A = J @ J.T
+    A[np.diag_indices_from(A)] += damping * damping
+    return J.T @ np.linalg.solve(A, v)
+
+
+@dataclass
+class JointPD:
+    """Joint trajectory tracking: setpoints are the plan's own samples."""
+
+    name: str = "pd"
+
+    def reset(self, q_rad: F64) -> None:
+        pass
+
+    def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint:
+        return Setpoint(ref.q_rad, ref.qd_rad_s, ref.qdd_rad_s2)
+
+
+@dataclass
+class _Cartesian:
+    """Shared state of the Cartesian controllers: the integrated joint setpoint."""
+
+    robot: RobotModel
+    gain_per_s: float
+    _q_cmd: F64 | None = None
+    last_det_jb: float = float("nan")
+
+    def reset(self, q_rad: F64) -> None:
+        self._q_cmd = np.array(q_rad, dtype=np.float64)
+
+    def _error(self, ref: Reference, q_meas: F64) -> tuple[F64, F64, F64]:
+        """(xi = log(T^-1 T_ref) (6,), body Jacobian (6, 6), T_error) at the measured state."""
+        T, Jb0 = fk_and_jacobian_base(self.robot, q_meas)
+        Jb = base_to_body(T, Jb0)
+        self.last_det_jb = float(np.linalg.det(Jb))
+        E = se3.inv_T(T) @ ref.T_base_tool
+        return se3.se3_log(E), Jb, E
+
+    def _integrate(self, qd: F64, ref: Reference, dt_s: float) -> Setpoint:
+        assert self._q_cmd is not None, "reset() first"
+        q_cmd = self._q_cmd
+        self._q_cmd = q_cmd + qd * dt_s
+        return Setpoint(q_cmd.copy(), qd, ref.qdd_rad_s2)
+
+
+@dataclass
+class ResolvedRate(_Cartesian):
+    """Resolved-rate tracking of the tool pose (body Jacobian, DLS, nullspace centring)."""
+
+    name: str = "rate"
+    gain_per_s: float = 20.0
+    damping: float = 1e-3
+    centring_gain_per_s: float = 0.5
+
+    def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint:
+        xi, Jb, E = self._error(ref, q_meas)
+        V = se3.adjoint(E) @ ref.body_twist + self.gain_per_s * xi
+        qd = dls_solve(Jb, V, self.damping)
+        # Joint centring in the Jacobian's (damped) nullspace: empty for a 6-D task away from a
+        # singularity, it keeps the elbow and wrist from wandering near one.
+        lo, hi = self.robot.limits.position_rad[:, 0], self.robot.limits.position_rad[:, 1]
+        g = -self.centring_gain_per_s * (q_meas - 0.5 * (lo + hi)) / (0.5 * (hi - lo)) ** 2
+        qd = qd + g - dls_solve(Jb, Jb @ g, self.damping)
+        return self._integrate(qd, ref, dt_s)
+
+
+@dataclass
+class JacobianTranspose(_Cartesian):
+    """Gradient (Jacobian-transpose) control with the plan's joint velocity as feedforward.
+
+    ``qd = qd_ref + K W J_b^T xi`` with ``W`` weighting rotation errors by ``rot_weight_m``
+    (m/rad) so that both halves of the twist count in metres."""
+
+    name: str = "gradient"
+    gain_per_s: float = 40.0
+    rot_weight_m: float = 0.3
+
+    def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint:
+        xi, Jb, _ = self._error(ref, q_meas)
+        w = np.array([1.0, 1.0, 1.0, self.rot_weight_m, self.rot_weight_m, self.rot_weight_m])
+        qd = ref.qd_rad_s + self.gain_per_s * (Jb.T @ (w * w * xi))
+        return self._integrate(qd, ref, dt_s)
+
+
+def make_controller(name: str, robot: RobotModel, gain_per_s: float | None = None) -> Controller:
+    """``pd``, ``rate`` or ``gradient``; ``gain_per_s`` overrides the Cartesian gain."""
+    if name == "pd":
+        return JointPD()
+    if name == "rate":
+        return ResolvedRate(robot) if gain_per_s is None else ResolvedRate(robot, gain_per_s)
+    if name == "gradient":
+        return JacobianTranspose(robot) if gain_per_s is None else JacobianTranspose(robot, gain_per_s)
+    raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+
+
+# ----------------------------------------------------------------------------- regulation
+
+
+class RegulateStep(NamedTuple):
+    q_next_rad: F64
+    position_error_m: float
+    orientation_error_rad: float
+    det_jb: float
+
+
+def regulate_step(
+    robot: RobotModel,
+    q_rad: F64,
+    T_goal: F64,
+    *,
+    scheme: str,
+    gain_per_s: float,
+    dt_s: float,
+    max_step_rad: F64,
+    rot_weight_m: float = 0.3,
+) -> RegulateStep:
+    """One step of the seeds' regulation towards ``T_goal`` from ``q_rad``:
+    ``q_next = q - K dt J_b^-1 xi`` (``rate``) or ``q - K dt J_b^T xi`` (``gradient``) with
+    ``xi = log(T_goal^-1 T)``, the step scaled down uniformly so no joint moves more than
+    ``max_step_rad`` (the joint speed limit times dt)."""
+    T, J0 = fk_and_jacobian_base(robot, q_rad)
+    Jb = base_to_body(T, J0)
+    xi = se3.se3_log(se3.inv_T(T_goal) @ T)
+    det = float(np.linalg.det(Jb))
+    if scheme == "rate":
+        dq = -gain_per_s * dt_s * np.linalg.solve(Jb, xi)
+    else:
+        w = np.array([1.0, 1.0, 1.0, rot_weight_m, rot_weight_m, rot_weight_m])
+        dq = -gain_per_s * dt_s * (Jb.T @ (w * w * xi))
+    over = float(np.max(np.abs(dq) / max_step_rad))
+    if over > 1.0:
+        dq = dq / over
+    dp, da = se3.pose_error(T, T_goal)
+    return RegulateStep(q_rad + dq, float(dp), float(da), det)

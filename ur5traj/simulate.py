@@ -1,0 +1,399 @@
+"""The closed loop: controller at the plan's control rate over MuJoCo physics at 1 kHz, a safety
+monitor that protective-stops the way a UR does, and the RunLog of what happened.
+
+Timing: at control sample k (time t_k) the controller reads the measurement (true state plus
+encoder noise) and computes setpoints; they reach the servo ``latency_cycles`` later (one cycle
+by default, as on the real controller) and are held for one cycle, the servo extrapolating
+``q + qd tau + qdd tau^2/2`` at the physics rate. The controller looks ahead by the same
+latency in the plan, so a perfect plant would track with zero error.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ur5traj import se3
+from ur5traj.controllers import (
+    CONTROLLERS,
+    Reference,
+    Setpoint,
+    make_controller,
+    regulate_step,
+)
+from ur5traj.errors import Ur5TrajError
+from ur5traj.kinematics import fk
+from ur5traj.plan import Plan
+from ur5traj.runlog import Event, RunLog, StopInfo
+
+F64 = NDArray[np.float64]
+
+STOP_REASONS = (
+    "joint_position_limit",
+    "joint_speed_limit",
+    "torque_saturated",
+    "tracking_error",
+    "table_collision",
+    "singularity",
+    "diverged",
+    "regulate_timeout",
+)
+
+
+class SimulationConfigError(Ur5TrajError):
+    def __init__(self, field_name: str, why: str) -> None:
+        self.field = field_name
+        super().__init__(f"{field_name}: {why}")
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """Safety monitor thresholds (UR-like protective stops)."""
+
+    speed_factor: float = 1.05  # joint speed over this x its limit
+    torque_saturation_s: float = 0.05  # torque saturated longer than this
+    tracking_error_m: float = 0.05
+    tracking_error_rad: float = 0.2
+    tool_penetration_m: float = 0.005  # tool point below the table by more than this
+    singular_det_jb: float = 1e-4  # |det J_b| under rate control
+    # Regulate mode: the seeds' tolerance on position and orientation for reaching a waypoint.
+    regulate_tol_m: float = 1e-4
+    regulate_tol_rad: float = 1e-3
+    regulate_leg_timeout_s: float = 60.0
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Faults a real cell has (all off by default)."""
+
+    noise_rad: float = 0.0
+    latency_cycles: int = 1
+    payload_kg: float = 0.0
+    torque_scale: float = 1.0
+    push_n: float = 0.0  # magnitude of a push at the tool along base +x (N)
+    push_at_s: float = 0.0
+    push_duration_s: float = 0.2
+    push_direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
+
+
+@dataclass
+class _Buffers:
+    t: list[float] = field(default_factory=list)
+    q: list[F64] = field(default_factory=list)
+    qd: list[F64] = field(default_factory=list)
+    q_ref: list[F64] = field(default_factory=list)
+    q_cmd: list[F64] = field(default_factory=list)
+    tau: list[F64] = field(default_factory=list)
+    sat: list[NDArray[np.bool_]] = field(default_factory=list)
+    T: list[F64] = field(default_factory=list)
+    T_ref: list[F64] = field(default_factory=list)
+    force: list[float] = field(default_factory=list)
+    point: list[F64] = field(default_factory=list)
+    seg: list[int] = field(default_factory=list)
+
+
+def _validate(controller: str, mode: str, faults: Faults, physics_dt_s: float, dt_s: float) -> int:
+    if controller not in CONTROLLERS:
+        raise SimulationConfigError("controller", f"unknown {controller!r}; use {', '.join(CONTROLLERS)}")
+    if mode not in ("track", "regulate"):
+        raise SimulationConfigError("mode", f"unknown {mode!r}; use track or regulate")
+    if mode == "regulate" and controller == "pd":
+        raise SimulationConfigError("mode", "regulate runs the seeds' rate or gradient schemes; use -c rate or -c gradient")
+    checks = (
+        ("noise_rad", faults.noise_rad, faults.noise_rad >= 0 and faults.noise_rad <= 0.1),
+        ("payload_kg", faults.payload_kg, 0 <= faults.payload_kg <= 50),
+        ("torque_scale", faults.torque_scale, 0 < faults.torque_scale <= 10),
+        ("push_n", faults.push_n, 0 <= faults.push_n <= 10000),
+        ("latency_cycles", faults.latency_cycles, 0 <= faults.latency_cycles <= 50),
+        ("physics_dt_s", physics_dt_s, 0 < physics_dt_s <= dt_s),
+    )
+    for name, value, ok in checks:
+        if not (math.isfinite(float(value)) and ok):
+            raise SimulationConfigError(name, f"value {value!r} is out of range")
+    n_sub = round(dt_s / physics_dt_s)
+    if abs(n_sub * physics_dt_s - dt_s) > 1e-9:
+        raise SimulationConfigError("physics_dt_s", f"{physics_dt_s} does not divide the control period {dt_s}")
+    return n_sub
+
+
+def simulate(
+    plan: Plan,
+    *,
+    controller: str = "pd",
+    mode: str = "track",
+    physics_dt_s: float = 0.001,
+    faults: Faults = Faults(),
+    monitor: Monitor = Monitor(),
+    seed: int = 0,
+    gain_per_s: float | None = None,
+    progress: Callable[[float], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    settle_s: float = 0.2,
+    brake_s: float = 0.25,
+) -> RunLog:
+    """Run the plan in closed loop. Returns the RunLog (also for a stopped or interrupted run)."""
+    from ur5traj.plant import Plant
+
+    robot = plan.robot
+    dt = plan.trajectory.dt_s
+    n_sub = _validate(controller, mode, faults, physics_dt_s, dt)
+    rng = np.random.default_rng(seed)
+    task = plan.task
+    table_z = float(task.table_z_m)  # type: ignore[attr-defined]
+    plant = Plant(robot, table_z_m=table_z, physics_dt_s=physics_dt_s,
+                  payload_kg=faults.payload_kg, torque_scale=faults.torque_scale)
+    tr = plan.trajectory
+    plant.reset(tr.q_rad[0])
+    ctrl = make_controller(controller, robot, gain_per_s)
+    ctrl.reset(tr.q_rad[0])
+    limits = robot.limits  # the robot's own limits (the plan's may be scaled down)
+    lo, hi = limits.position_rad[:, 0], limits.position_rad[:, 1]
+    vmax = limits.velocity_rad_s * monitor.speed_factor
+    sat_steps_max = int(round(monitor.torque_saturation_s / physics_dt_s))
+
+    if mode == "track":
+        T_ref_all = plan.T_base_tool_ref
+        V_ref_all = plan.body_twist_ref if controller != "pd" else np.zeros((len(tr), 6))
+        n_ref = len(tr)
+        n_total = n_ref + int(round(settle_s / dt))
+        seg_of = np.zeros(n_ref, dtype=np.int64)
+        for i, s in enumerate(plan.segments):
+            seg_of[s.i_start + (1 if i else 0): s.i_end + 1] = i
+        segment_names = tuple(s.name for s in plan.segments)
+    else:
+        legs = [s for s in plan.segments]
+        segment_names = tuple(s.name for s in legs)
+        n_total = 0  # open-ended
+    buf = _Buffers()
+    events: list[Event] = []
+    stop: StopInfo | None = None
+    interrupted = False
+    sat_run = np.zeros(6, dtype=np.int64)
+    pending: deque[Setpoint] = deque()
+    hold = Setpoint(tr.q_rad[0].copy(), np.zeros(6), np.zeros(6))
+    for _ in range(faults.latency_cycles):
+        pending.append(hold)
+    push = faults.push_n > 0
+    push_dir = np.asarray(faults.push_direction, dtype=np.float64)
+    push_dir = push_dir / np.linalg.norm(push_dir)
+    last_seg = -1
+    wall0 = time.perf_counter()
+
+    # regulate-mode state
+    leg = 0
+    leg_t0 = 0.0
+    q_reg = tr.q_rad[0].copy()
+    max_step = limits.velocity_rad_s * dt * 0.95 * float(getattr(task, "speed_scale", 1.0))
+
+    k = 0
+    tau = np.zeros(6)
+    sat_cycle = np.zeros(6, dtype=bool)
+    contact = (False, 0.0, np.full(3, np.nan))
+
+    def record(k_ref: int, q_ref: F64, T_ref: F64, q_cmd: F64, seg: int) -> None:
+        buf.t.append(k * dt)
+        buf.q.append(plant.q)
+        buf.qd.append(plant.qd)
+        buf.q_ref.append(q_ref)
+        buf.q_cmd.append(q_cmd)
+        buf.tau.append(tau.copy())
+        buf.sat.append(sat_cycle.copy())
+        buf.T.append(plant.tool_pose())
+        buf.T_ref.append(T_ref)
+        buf.force.append(contact[1])
+        buf.point.append(contact[2])
+        buf.seg.append(seg)
+
+    while True:
+        t_k = k * dt
+        # ---------------------------------------------------------- reference at this sample
+        if mode == "track":
+            i_ref = min(k, n_ref - 1)
+            seg = int(seg_of[i_ref])
+            q_ref = tr.q_rad[i_ref]
+            T_ref = T_ref_all[i_ref]
+        else:
+            seg = leg
+            T_ref = plan.poses[legs[leg].to_pose].T_base_tool
+            q_ref = plan.poses[legs[leg].to_pose].q_rad
+        if seg != last_seg:
+            events.append(Event(t_k, "segment", f"{segment_names[seg]} starts"))
+            last_seg = seg
+        # ---------------------------------------------------------- measure, monitor
+        q_true = plant.q
+        qd_true = plant.qd
+        record(k, q_ref, T_ref, pending[0].q_rad if pending else hold.q_rad, seg)
+        reason, detail = _check(
+            plant, q_true, qd_true, buf.T[-1], T_ref, mode, controller, ctrl, lo, hi, vmax,
+            sat_run, sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot,
+        )
+        if reason is not None:
+            stop = StopInfo(t_k, reason, detail, q_true)
+            events.append(Event(t_k, "stop", f"protective stop: {detail}"))
+            break
+        if should_stop is not None and should_stop():
+            interrupted = True
+            events.append(Event(t_k, "interrupt", "interrupted by the user"))
+            break
+        # ---------------------------------------------------------- done?
+        if mode == "track":
+            if k >= n_total - 1:
+                break
+        q_meas = q_true + (rng.normal(0.0, faults.noise_rad, 6) if faults.noise_rad > 0 else 0.0)
+        # ---------------------------------------------------------- control
+        if mode == "track":
+            j = min(k + faults.latency_cycles, n_ref - 1)
+            ref = Reference(tr.q_rad[j], tr.qd_rad_s[j], tr.qdd_rad_s2[j], T_ref_all[j], V_ref_all[j])
+            if k + faults.latency_cycles >= n_ref:  # after the plan: hold its end at rest
+                ref = Reference(tr.q_rad[-1], np.zeros(6), np.zeros(6), T_ref_all[-1], np.zeros(6))
+            if controller == "pd":
+                sp = ctrl.command(ref, q_meas, dt)
+            else:
+                # the Cartesian loop closes on the measured pose at t_k against the reference
+                # at t_k; the feedforward comes from the reference the setpoint will meet.
+                ref_now = Reference(ref.q_rad, ref.qd_rad_s, ref.qdd_rad_s2, T_ref, ref.body_twist)
+                sp = ctrl.command(ref_now, q_meas, dt)
+        else:
+            step = regulate_step(robot, q_reg, T_ref, scheme=controller,
+                                 gain_per_s=gain_per_s if gain_per_s is not None else (5.0 if controller == "rate" else 20.0),
+                                 dt_s=dt, max_step_rad=max_step)
+            if abs(step.det_jb) < monitor.singular_det_jb and controller == "rate":
+                stop = StopInfo(t_k, "singularity", f"det(J_b) = {step.det_jb:.2e} near a singularity", q_true)
+                events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
+                break
+            # error of the measured arm (the command itself converges first)
+            dp, da = se3.pose_error(buf.T[-1], T_ref)
+            if dp < monitor.regulate_tol_m and da < monitor.regulate_tol_rad and np.max(np.abs(plant.qd)) < 1e-3:
+                leg += 1
+                leg_t0 = t_k
+                if leg >= len(legs):
+                    break
+                continue_next = True
+            else:
+                continue_next = False
+            if t_k - leg_t0 > monitor.regulate_leg_timeout_s:
+                stop = StopInfo(t_k, "regulate_timeout",
+                                f"{segment_names[leg]} not reached within {monitor.regulate_leg_timeout_s:.0f} s", q_true)
+                events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
+                break
+            qd_c = (step.q_next_rad - q_reg) / dt if not continue_next else np.zeros(6)
+            sp = Setpoint(q_reg.copy(), qd_c, np.zeros(6))
+            if not continue_next:
+                q_reg = step.q_next_rad
+        pending.append(sp)
+        applied = pending.popleft()
+        # ---------------------------------------------------------- physics
+        tau, sat_cycle, contact = _physics(plant, applied, n_sub, physics_dt_s, sat_run,
+                                           push, push_dir, faults, t_k)
+        if progress is not None and (k & 63) == 0:
+            progress(min(1.0, (k + 1) / n_total) if n_total else leg / max(len(legs), 1))
+        k += 1
+
+    if stop is not None:
+        # brake and keep logging the stop for a moment
+        plant.brake()
+        plant.clear_external()
+        for _ in range(int(round(brake_s / dt))):
+            tau, sat_cycle, contact = _physics(plant, hold, n_sub, physics_dt_s, sat_run,
+                                               False, push_dir, faults, k * dt)
+            k += 1
+            record(k, buf.q_ref[-1], buf.T_ref[-1], buf.q_cmd[-1], buf.seg[-1])
+    wall = time.perf_counter() - wall0
+    if progress is not None:
+        progress(1.0)
+    completed = stop is None and not interrupted
+    return RunLog(
+        controller=controller,
+        mode=mode,
+        dt_s=dt,
+        t_s=np.array(buf.t),
+        q_rad=np.array(buf.q),
+        qd_rad_s=np.array(buf.qd),
+        q_ref_rad=np.array(buf.q_ref),
+        q_cmd_rad=np.array(buf.q_cmd),
+        tau_nm=np.array(buf.tau),
+        saturated=np.array(buf.sat, dtype=bool),
+        T_base_tool=np.array(buf.T),
+        T_base_tool_ref=np.array(buf.T_ref),
+        contact_force_n=np.array(buf.force),
+        contact_point_m=np.array(buf.point),
+        segment_index=np.array(buf.seg, dtype=np.int64),
+        events=tuple(events),
+        completed=completed,
+        stop=stop,
+        interrupted=interrupted,
+        sim_wall_s=wall,
+        torque_limit_nm=np.asarray(plant.torque_limit_nm, dtype=np.float64).copy(),
+        segment_names=segment_names,
+    )
+
+
+def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float):  # type: ignore[no-untyped-def]
+    """One control cycle of physics: the servo extrapolates the held setpoint."""
+    tau = np.zeros(6)
+    sat_cycle = np.zeros(6, dtype=bool)
+    force_max = 0.0
+    point = np.full(3, np.nan)
+    for i in range(n_sub):
+        tau_s = i * h
+        if push:
+            t = t_k + tau_s
+            if faults.push_at_s <= t < faults.push_at_s + faults.push_duration_s:
+                plant.apply_tool_force(faults.push_n * push_dir)
+            else:
+                plant.clear_external()
+        q_c = sp.q_rad + sp.qd_rad_s * tau_s + 0.5 * sp.qdd_rad_s2 * tau_s * tau_s
+        qd_c = sp.qd_rad_s + sp.qdd_rad_s2 * tau_s
+        info = plant.step(q_c, qd_c, sp.qdd_rad_s2)
+        sat = info.saturated
+        sat_run[:] = np.where(sat, sat_run + 1, 0)
+        sat_cycle |= sat
+        tau = info.torque_nm
+        c = plant.marker_contact()
+        if c.in_contact and c.force_n >= force_max:
+            force_max = c.force_n
+            point = c.point_m
+    return tau, sat_cycle, (force_max > 0.0, force_max, point)
+
+
+def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run, sat_steps_max,  # type: ignore[no-untyped-def]
+           monitor: Monitor, table_z: float, q_cmd, robot) -> tuple[str | None, str]:
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        return "diverged", "the simulation produced a non-finite state"
+    out = (q < lo) | (q > hi)
+    if np.any(out):
+        j = int(np.flatnonzero(out)[0])
+        return "joint_position_limit", f"joint {j + 1} at {math.degrees(q[j]):.1f} deg is outside its range"
+    fast = np.abs(qd) > vmax
+    if np.any(fast):
+        j = int(np.flatnonzero(fast)[0])
+        return "joint_speed_limit", (
+            f"joint {j + 1} speed {math.degrees(abs(qd[j])):.0f} deg/s over {100 * monitor.speed_factor:.0f}% of its limit"
+        )
+    if np.any(sat_run > sat_steps_max):
+        j = int(np.argmax(sat_run))
+        return "torque_saturated", (
+            f"joint {j + 1} torque saturated for more than {1000 * monitor.torque_saturation_s:.0f} ms"
+        )
+    if mode == "track":
+        dp, da = se3.pose_error(T, T_ref)
+    else:
+        dp, da = se3.pose_error(T, fk(robot, q_cmd))
+    if dp > monitor.tracking_error_m or da > monitor.tracking_error_rad:
+        return "tracking_error", f"tool {1000 * dp:.1f} mm / {math.degrees(da):.1f} deg from its reference"
+    hit = plant.robot_table_contact()
+    if hit is not None:
+        return "table_collision", f"{hit} touched the table"
+    if T[2, 3] < table_z - monitor.tool_penetration_m:
+        return "table_collision", f"tool point {1000 * (table_z - T[2, 3]):.1f} mm below the table"
+    if controller == "rate" and mode == "track":
+        det = getattr(ctrl, "last_det_jb", float("nan"))
+        if math.isfinite(det) and abs(det) < monitor.singular_det_jb:
+            return "singularity", f"det(J_b) = {det:.2e}: too close to a singularity"
+    return None, ""
