@@ -137,12 +137,14 @@ def test_payload_adds_mass_at_tool_point() -> None:
     np.testing.assert_allclose(d.xipos[b], fk(UR5_PEN, POSE)[:3, 3], atol=1e-9)
 
 
-def test_marker_tip_surface_passes_through_tool_point() -> None:
+def test_marker_tip_surface_stands_proud_of_tool_point() -> None:
+    from ur5traj.plant import MARKER_PROTRUSION_M
+
     r = 0.004
     m = mujoco.MjModel.from_xml_string(build_mjcf(UR5_PEN, table_z_m=0.0, marker_radius_m=r))
     g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "marker_tip")
     assert m.geom_size[g][0] == pytest.approx(r)
-    np.testing.assert_allclose(m.geom_pos[g], [0.0, 0.0, 0.1 - r], atol=1e-12)
+    np.testing.assert_allclose(m.geom_pos[g], [0.0, 0.0, 0.1 - r + MARKER_PROTRUSION_M], atol=1e-12)
     # no tool offset: no shaft geom
     bare = mujoco.MjModel.from_xml_string(build_mjcf(UR5, table_z_m=0.0))
     assert mujoco.mj_name2id(bare, mujoco.mjtObj.mjOBJ_GEOM, "marker_shaft") == -1

@@ -89,9 +89,12 @@ def make_plan() -> Plan:
 
 
 def segment_index(plan: Plan, m: int) -> np.ndarray:
-    """The simulator's convention: a shared boundary sample belongs to the later segment."""
+    """The simulator's convention: a segment owns its arrival sample (the boundary sample it
+    shares with the next one)."""
+    last = len(plan.segments) - 1
     return np.array(
-        [plan.segments.index(plan.segment_at(i)) for i in range(m)], dtype=np.int64
+        [next((k for k, s in enumerate(plan.segments) if i <= s.i_end), last) for i in range(m)],
+        dtype=np.int64,
     )
 
 
@@ -110,7 +113,7 @@ def make_run(plan: Plan, m: int = N, *, stop_at: int | None = None) -> RunLog:
     p_ref = reference_positions()[:m]
     T_ref = make_T(np.broadcast_to(R_DOWN, (m, 3, 3)), p_ref)
     T_act = T_ref.copy()
-    seg2 = slice(40, min(60, m))
+    seg2 = slice(41, min(61, m))  # segment 2 owns samples 41..60
     T_act[seg2, :3, 3] += OFFSET_SEG2_M
     T_act[seg2, :3, :3] = R_DOWN @ so3_exp([0.0, 0.0, ROT_SEG2_RAD])
 
@@ -191,7 +194,7 @@ def test_segments_durations_errors_and_torques(plan: Plan) -> None:
     assert sum(x.duration_s for x in s.segments) == pytest.approx(s.cycle_time_s)
     max_err = [x.max_tool_error_m for x in s.segments]
     np.testing.assert_allclose(max_err, [0, 0, 0.002, 0, 0, 0, 0], atol=1e-12)
-    # Segment 2 ends (sample 59) 2 mm and 0.5 deg off its goal, the others exactly on it.
+    # Segment 2 ends (sample 60) 2 mm and 0.5 deg off its goal, the others exactly on it.
     final_p = [x.final_position_error_m for x in s.segments]
     final_w = [x.final_orientation_error_rad for x in s.segments]
     np.testing.assert_allclose(final_p, [0, 0, 0.002, 0, 0, 0, 0], atol=1e-12)
@@ -205,8 +208,8 @@ def test_final_error_is_against_the_goal_pose_not_the_reference(plan: Plan) -> N
     run = make_run(plan)
     T_ref = run.T_base_tool_ref.copy()
     T_act = run.T_base_tool.copy()
-    T_ref[119, 2, 3] += 0.003  # segment 5 (target -> target_hover) ends 3 mm low...
-    T_act[119, 2, 3] += 0.003  # ...and the arm tracks it perfectly
+    T_ref[120, 2, 3] += 0.003  # segment 5 (target -> target_hover) ends 3 mm low...
+    T_act[120, 2, 3] += 0.003  # ...and the arm tracks it perfectly
     run = RunLog(**{**run.__dict__, "T_base_tool_ref": T_ref, "T_base_tool": T_act})
     seg = report.summarize(plan, run).segments[5]
     assert seg.max_tool_error_m == pytest.approx(0.0, abs=1e-12)

@@ -275,3 +275,127 @@ def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
     click.echo(f"cycle time: {p.duration_s:.3f} s")
     for w in written:
         click.echo(f"wrote {w}")
+
+
+EXIT_INTERRUPTED = 130
+
+
+class _Progress:
+    """A progress bar on stderr, shown only once a run has taken longer than a second."""
+
+    def __init__(self, label: str) -> None:
+        import time
+
+        self._t0 = time.perf_counter()
+        self._clock = time.perf_counter
+        self._label = label
+        self._shown = False
+
+    def __call__(self, fraction: float) -> None:
+        if not self._shown and self._clock() - self._t0 < 1.0:
+            return
+        self._shown = True
+        width = 30
+        n = int(round(width * min(max(fraction, 0.0), 1.0)))
+        click.echo(f"\r{self._label} [{'#' * n}{'.' * (width - n)}] {100 * fraction:5.1f}%", err=True, nl=False)
+
+    def close(self) -> None:
+        if self._shown:
+            click.echo("", err=True)
+
+
+@main.command()
+@click.argument("plan_file", metavar="[PLAN]", default="out/plan.json", type=click.Path(path_type=str))
+@click.option("-c", "--controller", type=click.Choice(["pd", "rate", "gradient"]), default="pd",
+              show_default=True, help="pd: joint tracking; rate: resolved-rate (body Jacobian); "
+              "gradient: Jacobian transpose.")
+@click.option("--mode", type=click.Choice(["track", "regulate"]), default="track", show_default=True,
+              help="track the timed plan, or regulate from waypoint to waypoint as the seeds did.")
+@click.option("-o", "--out", "out_dir", default="out", show_default=True,
+              type=click.Path(file_okay=False, path_type=str), help="Output directory.")
+@click.option("--noise-rad", type=float, default=0.0, show_default=True, help="Encoder noise (std, rad).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise generator.")
+@click.option("--payload-kg", type=float, default=0.0, show_default=True, help="Unmodelled mass at the tool (kg).")
+@click.option("--latency-cycles", type=int, default=1, show_default=True, help="Control latency in cycles.")
+@click.option("--torque-scale", type=float, default=1.0, show_default=True, help="Scale of the motor torque limits.")
+@click.option("--push-n", type=float, default=0.0, show_default=True, help="External push at the tool along base +x (N).")
+@click.option("--push-at-s", type=float, default=0.0, show_default=True, help="When the push starts (s); it lasts 0.2 s.")
+@click.option("--gain", "gain_per_s", type=float, default=None,
+              help="Cartesian gain K (1/s) of rate/gradient (default 20 / 40 tracking, 5 / 20 regulating).")
+@click.option("--no-record", is_flag=True, help="Do not write run.rrd.")
+@click.option("--json", "as_json", is_flag=True, help="Print summary.json instead of the table.")
+def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad: float, seed: int,
+            payload_kg: float, latency_cycles: int, torque_scale: float, push_n: float,
+            push_at_s: float, gain_per_s: float | None, no_record: bool, as_json: bool) -> None:
+    """Run a plan in a closed-loop MuJoCo simulation of the UR5 and report how well it tracked.
+
+    Writes OUT/run.rrd (`rerun OUT/run.rrd`), OUT/summary.json and OUT/run.png. Exit code 0 when
+    the run completed, 3 on a protective stop, 2 on bad input, 130 when interrupted (Ctrl-C; the
+    outputs are still written, up to the interruption).
+
+    \b
+    Example:
+      ur5traj execute                                  # out/plan.json under PD control
+      ur5traj execute -c rate --noise-rad 1e-4 --seed 3
+      ur5traj execute -c gradient --mode regulate      # the seeds' scheme, no timed plan
+    """
+    import signal
+    from pathlib import Path
+
+    from ur5traj.planfile import load_plan
+    from ur5traj.report import format_table, plot_run, summarize, write_summary_json
+    from ur5traj.simulate import Faults, simulate
+
+    for name, v in (("--noise-rad", noise_rad), ("--payload-kg", payload_kg),
+                    ("--torque-scale", torque_scale), ("--push-n", push_n), ("--push-at-s", push_at_s)):
+        if not math.isfinite(v):
+            raise click.BadParameter("must be a finite number", param_hint=name)
+    if gain_per_s is not None and not (math.isfinite(gain_per_s) and gain_per_s > 0):
+        raise click.BadParameter("must be a positive number", param_hint="--gain")
+    p = load_plan(plan_file)
+    faults = Faults(noise_rad=noise_rad, latency_cycles=latency_cycles, payload_kg=payload_kg,
+                    torque_scale=torque_scale, push_n=push_n, push_at_s=push_at_s)
+    stop_flag = {"set": False}
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        stop_flag["set"] = True
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    bar = _Progress(f"{controller}/{mode}")
+    try:
+        run = simulate(p, controller=controller, mode=mode, faults=faults, seed=seed,
+                       gain_per_s=gain_per_s, progress=bar, should_stop=lambda: stop_flag["set"])
+    finally:
+        bar.close()
+        signal.signal(signal.SIGINT, previous)
+    summary = summarize(p, run)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    # Keep writing even if a second Ctrl-C arrives: every output is atomic, and a stopped run
+    # must still leave its recording.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        written = []
+        if not no_record:
+            from ur5traj.record import write_run_recording
+
+            write_run_recording(out / "run.rrd", p, run, table_z_m=float(p.task.table_z_m))  # type: ignore[attr-defined]
+            written.append(str(out / "run.rrd"))
+        write_summary_json(out / "summary.json", summary)
+        written.append(str(out / "summary.json"))
+        plot_run(out / "run.png", p, run)
+        written.append(str(out / "run.png"))
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if as_json:
+        click.echo(json.dumps(summary.to_dict()))
+    else:
+        click.echo(format_table(summary))
+        for w in written:
+            click.echo(f"wrote {w}")
+    if run.interrupted:
+        click.echo("interrupted: outputs cover the run up to the interruption", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    if run.stop is not None:
+        click.echo(f"protective stop at t = {run.stop.t_s:.3f} s: {run.stop.detail}", err=True)
+        sys.exit(EXIT_PROTECTIVE_STOP)

@@ -39,13 +39,18 @@ class Reference(NamedTuple):
     qd_rad_s: F64  # (6,)
     qdd_rad_s2: F64  # (6,)
     T_base_tool: F64  # (4, 4)
-    body_twist: F64  # (6,) [v; w] in the tool frame
+    body_twist: F64  # (6,) [v; w] in the tool frame: log(T_k^-1 T_k+1) / dt over the next cycle
+    qd_step_rad_s: F64  # (6,) mean joint velocity over the next cycle, (q_k+1 - q_k) / dt
 
 
 class Setpoint(NamedTuple):
+    """Joint setpoint held for one cycle. ``qdd_rad_s2`` feeds the servo's inertia
+    feedforward; the servo extrapolates ``q + qd tau (+ qdd tau^2 / 2 if extrapolate_accel)``."""
+
     q_rad: F64
     qd_rad_s: F64
     qdd_rad_s2: F64
+    extrapolate_accel: bool = True
 
 
 class Controller(Protocol):
@@ -100,7 +105,9 @@ class _Cartesian:
         assert self._q_cmd is not None, "reset() first"
         q_cmd = self._q_cmd
         self._q_cmd = q_cmd + qd * dt_s
-        return Setpoint(q_cmd.copy(), qd, ref.qdd_rad_s2)
+        # qd is the mean velocity over the cycle: the servo extrapolates linearly to the next
+        # integrated setpoint; the plan's acceleration only feeds the inertia feedforward.
+        return Setpoint(q_cmd.copy(), qd, ref.qdd_rad_s2, False)
 
 
 @dataclass
@@ -128,7 +135,7 @@ class ResolvedRate(_Cartesian):
 class JacobianTranspose(_Cartesian):
     """Gradient (Jacobian-transpose) control with the plan's joint velocity as feedforward.
 
-    ``qd = qd_ref + K W J_b^T xi`` with ``W`` weighting rotation errors by ``rot_weight_m``
+    ``qd = qd_ref + K W J_b^T xi`` (qd_ref: the plan's mean joint velocity over the cycle) with ``W`` weighting rotation errors by ``rot_weight_m``
     (m/rad) so that both halves of the twist count in metres."""
 
     name: str = "gradient"
@@ -138,7 +145,7 @@ class JacobianTranspose(_Cartesian):
     def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint:
         xi, Jb, _ = self._error(ref, q_meas)
         w = np.array([1.0, 1.0, 1.0, self.rot_weight_m, self.rot_weight_m, self.rot_weight_m])
-        qd = ref.qd_rad_s + self.gain_per_s * (Jb.T @ (w * w * xi))
+        qd = ref.qd_step_rad_s + self.gain_per_s * (Jb.T @ (w * w * xi))
         return self._integrate(qd, ref, dt_s)
 
 

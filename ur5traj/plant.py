@@ -19,10 +19,11 @@ Model layout (classic DH, exact):
   DH frames unchanged.
 - Sites ``frame0`` .. ``frame6`` sit on the DH frames; site ``tool`` is ``T_flange_tool`` in
   ``link6`` (position and orientation).
-- The marker: a sphere ``marker_tip`` of radius r centred at ``T_flange_tool @ [0, 0, -r]``,
-  i.e. r behind the tool point along the tool z axis (the pen's approach direction), so that the
-  sphere's surface passes through the tool point: "tool point at the table height" means the
-  pen tip just touches. A visual-and-collision shaft ``marker_shaft`` (radius r/2) runs from the
+- The marker: a sphere ``marker_tip`` of radius r centred at ``T_flange_tool @ [0, 0, -r + p]``,
+  i.e. r - p behind the tool point along the tool z axis (the pen's approach direction), so that
+  the sphere's surface stands ``p = MARKER_PROTRUSION_M`` (0.5 mm) beyond the tool point: "tool
+  point at the table height" means the felt tip is pressed in by 0.5 mm, as a real marker's
+  compliance lets it. A visual-and-collision shaft ``marker_shaft`` (radius r/2) runs from the
   flange to the sphere centre when the tool offset is non-zero; its end stays clear of the table
   while the tip is pressed in by less than r/2 (2 mm by default).
 - The marker has no mass of its own: the model's total mass is the sum of the robot's link
@@ -77,6 +78,11 @@ DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 # dominates the motion, the contact only sets the pressing force.
 MARKER_SOLREF: tuple[float, float] = (0.3, 1.0)
 MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.5, 0.5, 0.001, 0.5, 2.0)
+# The felt tip stands this far proud of the nominal tool point (a marker's compliance, our
+# choice): a tool point brought exactly to the table presses the tip in by this much, about
+# 2 N with the contact above, so a plan that ends the line on the table really marks.
+MARKER_PROTRUSION_M = 0.0005
+
 # Felt tip on paper: sliding friction ~0.2 (our estimate); small torsional / rolling friction.
 MARKER_FRICTION: tuple[float, float, float, float, float] = (0.2, 0.2, 0.005, 0.0001, 0.0001)
 
@@ -221,7 +227,7 @@ def build_mjcf(
         capsule_geoms(i + 1, ind + "  ")
     ind = "      " + "  " * 6
     T_ft = np.asarray(robot.T_flange_tool)
-    tip_centre = (T_ft @ np.array([0.0, 0.0, -r, 1.0]))[:3]
+    tip_centre = (T_ft @ np.array([0.0, 0.0, -r + MARKER_PROTRUSION_M, 1.0]))[:3]
     add(f'{ind}<site name="tool" {_pose_attrs(T_ft)} size="0.005"/>')
     if np.linalg.norm(tip_centre) > 1e-6 and np.linalg.norm(T_ft[:3, 3]) > 1e-9:
         add(

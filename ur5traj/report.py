@@ -290,14 +290,15 @@ def summarize(
 
     segments = []
     for n, g in enumerate(groups):
-        t_end = t[groups[n + 1].i_first] if n + 1 < len(groups) else t[g.i_last]
+        # A segment owns its arrival sample; it starts where the previous one arrived.
+        t_begin = t[groups[n - 1].i_last] if n > 0 else t[g.i_first]
         dp, dw = pose_error(run.T_base_tool[g.i_last], _goal_pose(plan, run, g))
         seg = g.plan_segment
         segments.append(
             SegmentSummary(
                 name=g.name,
                 kind=seg.kind if seg is not None else LEG_KIND,
-                duration_s=float(t_end - t[g.i_first]),
+                duration_s=float(t[g.i_last] - t_begin),
                 planned_duration_s=None if seg is None else float(seg.duration_s),
                 max_tool_error_m=float(np.max(tool_err[g.rows])),
                 final_position_error_m=float(dp),

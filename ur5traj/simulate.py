@@ -134,7 +134,7 @@ def simulate(
     gain_per_s: float | None = None,
     progress: Callable[[float], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
-    settle_s: float = 0.2,
+    settle_s: float = 0.0,
     brake_s: float = 0.25,
 ) -> RunLog:
     """Run the plan in closed loop. Returns the RunLog (also for a stopped or interrupted run)."""
@@ -159,7 +159,13 @@ def simulate(
 
     if mode == "track":
         T_ref_all = plan.T_base_tool_ref
-        V_ref_all = plan.body_twist_ref if controller != "pd" else np.zeros((len(tr), 6))
+        # Feedforward twist of the Cartesian controllers: the exact body twist that carries the
+        # reference from one sample to the next, log(T_k^-1 T_k+1) / dt.
+        V_ref_all = np.zeros((len(tr), 6))
+        if controller != "pd" and len(tr) > 1:
+            V_ref_all[:-1] = se3.se3_log(se3.inv_T(T_ref_all[:-1]) @ T_ref_all[1:]) / dt
+        qd_step_all = np.zeros((len(tr), 6))
+        qd_step_all[:-1] = np.diff(tr.q_rad, axis=0) / dt
         n_ref = len(tr)
         n_total = n_ref + int(round(settle_s / dt))
         seg_of = np.zeros(n_ref, dtype=np.int64)
@@ -249,15 +255,17 @@ def simulate(
         # ---------------------------------------------------------- control
         if mode == "track":
             j = min(k + faults.latency_cycles, n_ref - 1)
-            ref = Reference(tr.q_rad[j], tr.qd_rad_s[j], tr.qdd_rad_s2[j], T_ref_all[j], V_ref_all[j])
+            ref = Reference(tr.q_rad[j], tr.qd_rad_s[j], tr.qdd_rad_s2[j], T_ref_all[j],
+                            V_ref_all[j], qd_step_all[j])
             if k + faults.latency_cycles >= n_ref:  # after the plan: hold its end at rest
-                ref = Reference(tr.q_rad[-1], np.zeros(6), np.zeros(6), T_ref_all[-1], np.zeros(6))
+                z = np.zeros(6)
+                ref = Reference(tr.q_rad[-1], z, z, T_ref_all[-1], z, z)
             if controller == "pd":
                 sp = ctrl.command(ref, q_meas, dt)
             else:
                 # the Cartesian loop closes on the measured pose at t_k against the reference
                 # at t_k; the feedforward comes from the reference the setpoint will meet.
-                ref_now = Reference(ref.q_rad, ref.qd_rad_s, ref.qdd_rad_s2, T_ref, ref.body_twist)
+                ref_now = ref._replace(T_base_tool=T_ref)
                 sp = ctrl.command(ref_now, q_meas, dt)
         else:
             step = regulate_step(robot, q_reg, T_ref, scheme=controller,
@@ -348,8 +356,12 @@ def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, pus
                 plant.apply_tool_force(faults.push_n * push_dir)
             else:
                 plant.clear_external()
-        q_c = sp.q_rad + sp.qd_rad_s * tau_s + 0.5 * sp.qdd_rad_s2 * tau_s * tau_s
-        qd_c = sp.qd_rad_s + sp.qdd_rad_s2 * tau_s
+        if sp.extrapolate_accel:
+            q_c = sp.q_rad + sp.qd_rad_s * tau_s + 0.5 * sp.qdd_rad_s2 * tau_s * tau_s
+            qd_c = sp.qd_rad_s + sp.qdd_rad_s2 * tau_s
+        else:
+            q_c = sp.q_rad + sp.qd_rad_s * tau_s
+            qd_c = sp.qd_rad_s
         info = plant.step(q_c, qd_c, sp.qdd_rad_s2)
         sat = info.saturated
         sat_run[:] = np.where(sat, sat_run + 1, 0)
