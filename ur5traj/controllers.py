@@ -178,23 +178,32 @@ def regulate_step(
     scheme: str,
     gain_per_s: float,
     dt_s: float,
-    max_step_rad: F64,
+    max_speed_rad_s: F64,
+    max_accel_rad_s2: F64,
     rot_weight_m: float = 0.3,
 ) -> RegulateStep:
     """One step of the seeds' regulation towards ``T_goal`` from ``q_rad``:
-    ``q_next = q - K dt J_b^-1 xi`` (``rate``) or ``q - K dt J_b^T xi`` (``gradient``) with
-    ``xi = log(T_goal^-1 T)``, the step scaled down uniformly so no joint moves more than
-    ``max_step_rad`` (the joint speed limit times dt)."""
+    ``q_next = q - K dt J_b^-1 xi`` (``rate``) or ``q - K dt J_b^T W xi`` (``gradient``) with
+    ``xi = log(T_goal^-1 T)``.
+
+    The step is scaled down uniformly so that no joint exceeds its speed limit, nor the speed
+    ``a / K_eff`` from which the proportional law's own deceleration (``K_eff`` times the speed)
+    would exceed the acceleration limit: the seeds tuned their step sizes by hand for the same
+    reason. ``K_eff`` is K for rate and K times the largest eigenvalue of ``J^T W^2 J`` for
+    gradient."""
     T, J0 = fk_and_jacobian_base(robot, q_rad)
     Jb = base_to_body(T, J0)
     xi = se3.se3_log(se3.inv_T(T_goal) @ T)
     det = float(np.linalg.det(Jb))
     if scheme == "rate":
         dq = -gain_per_s * dt_s * np.linalg.solve(Jb, xi)
+        k_eff = gain_per_s
     else:
-        w = np.array([1.0, 1.0, 1.0, rot_weight_m, rot_weight_m, rot_weight_m])
-        dq = -gain_per_s * dt_s * (Jb.T @ (w * w * xi))
-    over = float(np.max(np.abs(dq) / max_step_rad))
+        w2 = np.array([1.0, 1.0, 1.0, rot_weight_m, rot_weight_m, rot_weight_m]) ** 2
+        dq = -gain_per_s * dt_s * (Jb.T @ (w2 * xi))
+        k_eff = gain_per_s * float(np.linalg.eigvalsh(Jb.T @ (w2[:, None] * Jb))[-1])
+    max_step = np.minimum(max_speed_rad_s, max_accel_rad_s2 / max(k_eff, 1e-9)) * dt_s
+    over = float(np.max(np.abs(dq) / max_step))
     if over > 1.0:
         dq = dq / over
     dp, da = se3.pose_error(T, T_goal)

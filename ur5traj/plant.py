@@ -39,6 +39,7 @@ Model layout (classic DH, exact):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import NamedTuple
 
 import mujoco
@@ -392,6 +393,19 @@ class StepInfo(NamedTuple):
     saturated: NDArray[np.bool_]  # (6,) request beyond the (scaled) torque limit
 
 
+class CycleInfo(NamedTuple):
+    """What one control cycle of physics did (see :meth:`Plant.step_cycle`)."""
+
+    torque_nm: F64  # (6,) applied in the last step
+    saturated: NDArray[np.bool_]  # (6,) saturated during any step of the cycle
+    contact_force_n: float  # peak marker-table normal force during the cycle
+    contact_point_m: F64  # (3,) contact point at that peak (NaN without contact)
+
+
+_NAN3 = np.full(3, np.nan)
+_NAN3.setflags(write=False)
+
+
 class MarkerContact(NamedTuple):
     """Marker tip / table contact during the last step. ``point_m`` is NaN without contact."""
 
@@ -561,6 +575,102 @@ class Plant:
         return StepInfo(
             float(d.time), d.qpos.copy(), d.qvel.copy(), applied, request, np.abs(request) > lim
         )
+
+    def step_cycle(
+        self,
+        q_cmd: F64,
+        qd_cmd: F64,
+        qdd_cmd: F64,
+        n_steps: int,
+        *,
+        extrapolate_accel: bool,
+        sat_run: NDArray[np.int64],
+        push_force_n: Callable[[float], F64 | None] | None = None,
+    ) -> CycleInfo:
+        """``n_steps`` physics steps of the servo on one held setpoint (one control cycle), the
+        servo extrapolating ``q + qd tau (+ qdd tau^2/2)`` at the physics rate. The same law as
+        :meth:`step`, in one tight loop: the feedforward comes from the simulated model's own
+        ``qfrc_bias`` and mass matrix when no payload is hidden from the servo (identical to the
+        nominal model then), from the nominal model otherwise. ``sat_run`` (6,) counts each
+        joint's consecutive saturated steps and is updated in place. ``push_force_n(t)`` gives
+        an external tool force (3,) or None at each step's time."""
+        m, d = self.model, self.data
+        h = self.physics_dt_s
+        lim = self.torque_limit_nm
+        kp, kd = self._kp, self._kd
+        if self._hold_q is not None:
+            q_cmd, qd_cmd, qdd_cmd = self._hold_q, np.zeros(6), np.zeros(6)
+            extrapolate_accel = False
+            use_ff = False
+        else:
+            use_ff = True
+        own_model = self.payload_kg == 0.0
+        Mqdd = np.zeros(6)
+        sat_cycle = np.zeros(6, dtype=bool)
+        applied = np.zeros(6)
+        force_max = 0.0
+        point = _NAN3
+        a_half = 0.5 * qdd_cmd if extrapolate_accel else None
+        q_c = np.empty(6)
+        qd_c = np.empty(6)
+        request = np.empty(6)
+        tmp = np.empty(6)
+        neg_lim = -lim
+        for i in range(n_steps):
+            tau_s = i * h
+            if push_force_n is not None:
+                f = push_force_n(float(d.time))
+                if f is None:
+                    if self._tool_force is not None:
+                        self.clear_external()
+                else:
+                    self._tool_force = f
+            # setpoint extrapolated to this step: q + tau (qd + tau qdd/2), qd + tau qdd
+            if a_half is not None:
+                np.multiply(a_half, tau_s, out=q_c)
+                q_c += qd_cmd
+                q_c *= tau_s
+                q_c += q_cmd
+                np.multiply(qdd_cmd, tau_s, out=qd_c)
+                qd_c += qd_cmd
+            else:
+                np.multiply(qd_cmd, tau_s, out=q_c)
+                q_c += q_cmd
+                qd_c[:] = qd_cmd
+            mujoco.mj_step1(m, d)
+            q = d.qpos
+            qd = d.qvel
+            # request = bias + Kp (q_c - q) + Kd (qd_c - qd) [+ M qdd]
+            np.subtract(q_c, q, out=request)
+            request *= kp
+            np.subtract(qd_c, qd, out=tmp)
+            tmp *= kd
+            request += tmp
+            if own_model:
+                request += d.qfrc_bias
+                if use_ff:
+                    mujoco.mj_mulM(m, d, Mqdd, qdd_cmd)
+                    request += Mqdd
+            else:
+                request += self.nominal_torque_nm(q, qd, qdd_cmd if use_ff else None)
+            applied = np.minimum(np.maximum(request, neg_lim), lim)
+            d.ctrl[:] = applied
+            if self._tool_force is not None:
+                self._update_tool_wrench()
+            mujoco.mj_step2(m, d)
+            sat = applied != request
+            if sat.any():
+                sat_cycle |= sat
+                sat_run += sat
+                sat_run[~sat] = 0
+            else:
+                sat_run[:] = 0
+            if d.ncon:
+                c = self.marker_contact()
+                if c.in_contact and c.force_n >= force_max:
+                    force_max, point = c.force_n, c.point_m
+        self._kinematics_stale = True
+        return CycleInfo(applied, sat_cycle, force_max, point)
 
     def brake(self) -> None:
         """Protective stop: from now on the servo holds the current position at zero velocity

@@ -195,7 +195,11 @@ def simulate(
     leg = 0
     leg_t0 = 0.0
     q_reg = tr.q_rad[0].copy()
-    max_step = limits.velocity_rad_s * dt * 0.95 * float(getattr(task, "speed_scale", 1.0))
+    reg_qd = np.zeros(6)
+    # Regulation uses the plan's (scaled) limits, with a 5% margin on speed.
+    reg_vmax = plan.limits.velocity_rad_s * 0.95
+    reg_amax = plan.limits.acceleration_rad_s2
+    reg_gain = gain_per_s if gain_per_s is not None else (5.0 if controller == "rate" else 20.0)
 
     k = 0
     tau = np.zeros(6)
@@ -268,32 +272,31 @@ def simulate(
                 ref_now = ref._replace(T_base_tool=T_ref)
                 sp = ctrl.command(ref_now, q_meas, dt)
         else:
-            step = regulate_step(robot, q_reg, T_ref, scheme=controller,
-                                 gain_per_s=gain_per_s if gain_per_s is not None else (5.0 if controller == "rate" else 20.0),
-                                 dt_s=dt, max_step_rad=max_step)
-            if abs(step.det_jb) < monitor.singular_det_jb and controller == "rate":
-                stop = StopInfo(t_k, "singularity", f"det(J_b) = {step.det_jb:.2e} near a singularity", q_true)
-                events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
-                break
-            # error of the measured arm (the command itself converges first)
-            dp, da = se3.pose_error(buf.T[-1], T_ref)
-            if dp < monitor.regulate_tol_m and da < monitor.regulate_tol_rad and np.max(np.abs(plant.qd)) < 1e-3:
+            dp, da = se3.pose_error(buf.T[-1], T_ref)  # the measured arm, not the command
+            if dp < monitor.regulate_tol_m and da < monitor.regulate_tol_rad and np.max(np.abs(qd_true)) < 1e-3:
                 leg += 1
                 leg_t0 = t_k
                 if leg >= len(legs):
                     break
-                continue_next = True
-            else:
-                continue_next = False
+                T_ref = plan.poses[legs[leg].to_pose].T_base_tool
+                events.append(Event(t_k, "segment", f"{segment_names[leg]} starts"))
+                last_seg = leg
             if t_k - leg_t0 > monitor.regulate_leg_timeout_s:
                 stop = StopInfo(t_k, "regulate_timeout",
                                 f"{segment_names[leg]} not reached within {monitor.regulate_leg_timeout_s:.0f} s", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
-            qd_c = (step.q_next_rad - q_reg) / dt if not continue_next else np.zeros(6)
-            sp = Setpoint(q_reg.copy(), qd_c, np.zeros(6))
-            if not continue_next:
-                q_reg = step.q_next_rad
+            step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
+                                 dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
+            if controller == "rate" and abs(step.det_jb) < monitor.singular_det_jb:
+                stop = StopInfo(t_k, "singularity", f"det(J_b) = {step.det_jb:.2e}: too close to a singularity", q_true)
+                events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
+                break
+            # Ramp the commanded speed at the acceleration limit (the law itself starts at speed).
+            qd_c = np.clip((step.q_next_rad - q_reg) / dt, reg_qd - reg_amax * dt, reg_qd + reg_amax * dt)
+            sp = Setpoint(q_reg.copy(), qd_c, (qd_c - reg_qd) / dt, False)
+            q_reg = q_reg + qd_c * dt
+            reg_qd = qd_c
         pending.append(sp)
         applied = pending.popleft()
         # ---------------------------------------------------------- physics
@@ -344,34 +347,18 @@ def simulate(
 
 def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float):  # type: ignore[no-untyped-def]
     """One control cycle of physics: the servo extrapolates the held setpoint."""
-    tau = np.zeros(6)
-    sat_cycle = np.zeros(6, dtype=bool)
-    force_max = 0.0
-    point = np.full(3, np.nan)
-    for i in range(n_sub):
-        tau_s = i * h
-        if push:
-            t = t_k + tau_s
-            if faults.push_at_s <= t < faults.push_at_s + faults.push_duration_s:
-                plant.apply_tool_force(faults.push_n * push_dir)
-            else:
-                plant.clear_external()
-        if sp.extrapolate_accel:
-            q_c = sp.q_rad + sp.qd_rad_s * tau_s + 0.5 * sp.qdd_rad_s2 * tau_s * tau_s
-            qd_c = sp.qd_rad_s + sp.qdd_rad_s2 * tau_s
-        else:
-            q_c = sp.q_rad + sp.qd_rad_s * tau_s
-            qd_c = sp.qd_rad_s
-        info = plant.step(q_c, qd_c, sp.qdd_rad_s2)
-        sat = info.saturated
-        sat_run[:] = np.where(sat, sat_run + 1, 0)
-        sat_cycle |= sat
-        tau = info.torque_nm
-        c = plant.marker_contact()
-        if c.in_contact and c.force_n >= force_max:
-            force_max = c.force_n
-            point = c.point_m
-    return tau, sat_cycle, (force_max > 0.0, force_max, point)
+    push_fn = None
+    if push:
+        f_push = faults.push_n * push_dir
+        t0, t1 = faults.push_at_s, faults.push_at_s + faults.push_duration_s
+
+        def push_fn(t: float) -> F64 | None:
+            return f_push if t0 <= t < t1 else None
+
+    info = plant.step_cycle(sp.q_rad, sp.qd_rad_s, sp.qdd_rad_s2, n_sub,
+                            extrapolate_accel=sp.extrapolate_accel, sat_run=sat_run,
+                            push_force_n=push_fn)
+    return info.torque_nm, info.saturated, (info.contact_force_n > 0.0, info.contact_force_n, info.contact_point_m)
 
 
 def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run, sat_steps_max,  # type: ignore[no-untyped-def]
@@ -393,11 +380,12 @@ def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run
         return "torque_saturated", (
             f"joint {j + 1} torque saturated for more than {1000 * monitor.torque_saturation_s:.0f} ms"
         )
-    if mode == "track":
-        dp, da = se3.pose_error(T, T_ref)
-    else:
-        dp, da = se3.pose_error(T, fk(robot, q_cmd))
-    if dp > monitor.tracking_error_m or da > monitor.tracking_error_rad:
+    T_goal = T_ref if mode == "track" else fk(robot, q_cmd)
+    dp = float(np.linalg.norm(T[:3, 3] - T_goal[:3, 3]))
+    # rotation angle from the trace: cheap, exact enough for a threshold
+    cos_da = 0.5 * (float(np.sum(T[:3, :3] * T_goal[:3, :3])) - 1.0)
+    if dp > monitor.tracking_error_m or cos_da < math.cos(monitor.tracking_error_rad):
+        da = math.acos(max(-1.0, min(1.0, cos_da)))
         return "tracking_error", f"tool {1000 * dp:.1f} mm / {math.degrees(da):.1f} deg from its reference"
     hit = plant.robot_table_contact()
     if hit is not None:
