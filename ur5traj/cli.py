@@ -21,6 +21,13 @@ EXIT_BAD_INPUT = 2
 EXIT_PROTECTIVE_STOP = 3
 
 
+class _Located(Ur5TrajError):
+    """A library error with the file it concerns in front of it."""
+
+    def __init__(self, path: str, err: Ur5TrajError) -> None:
+        super().__init__(f"{path}: {err}")
+
+
 class _Group(click.Group):
     """Turns library errors into one clean line and exit code 2 (no traceback)."""
 
@@ -29,6 +36,10 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except Ur5TrajError as err:
             click.echo(f"error: {err}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
+        except click.UsageError as err:  # bad options of a subcommand: one line, not three
+            where = err.ctx.command_path if err.ctx is not None else ctx.command_path
+            click.echo(f"error: {where}: {err.format_message()} (see --help)", err=True)
             ctx.exit(EXIT_BAD_INPUT)
 
 
@@ -250,7 +261,10 @@ def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
     from ur5traj.task import load_task
 
     task = load_task(task_file)
-    p = build_plan(task)
+    try:
+        p = build_plan(task)
+    except Ur5TrajError as err:
+        raise _Located(task_file, err) from None
     rows = _segment_rows(p)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -23,7 +23,10 @@ class UnreachableError(Ur5TrajError):
         self.pose = pose
         self.reasons = reasons
         detail = "; ".join(f"branch {b}: {r}" for b, r in reasons)
-        super().__init__(f"pose {pose!r} is unreachable: {detail}")
+        super().__init__(
+            f"pose {pose!r} is unreachable: {detail}; move it closer to the arm, raise it, or "
+            "change its orientation"
+        )
 
 
 class TaskError(Ur5TrajError):

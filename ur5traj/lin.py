@@ -43,6 +43,15 @@ def line_poses(T_a: F64, T_b: F64, u: F64) -> F64:
     return se3.make_T(R, p)
 
 
+def _why_jump(q_prev: F64) -> str:
+    """Name the singularity a branch jump next to ``q_prev`` most likely comes from."""
+    if abs(math.sin(q_prev[4])) < 0.2:
+        return "the line passes through the wrist singularity (q5 = 0)"
+    if abs(math.sin(q_prev[2])) < 0.2:
+        return "the line passes through the elbow singularity (arm stretched, q3 = 0)"
+    return "the line needs an IK branch switch (near a shoulder singularity or a joint 4 flip)"
+
+
 def _ik_along(robot: RobotModel, T: F64, q_start: F64, name: str, u: F64) -> F64:
     """Joint configurations (n, 6) along the poses T (n, 4, 4), continuous from q_start."""
     n = T.shape[0]
@@ -60,7 +69,7 @@ def _ik_along(robot: RobotModel, T: F64, q_start: F64, name: str, u: F64) -> F64
             dist = np.where(ok, np.max(np.abs(d), axis=-1), np.inf)
             b = int(np.argmin(dist))
             if dist[b] > _BRANCH_JUMP_RAD:
-                raise SingularPathError(name, float(u[k]), "the line needs an IK branch switch")
+                raise SingularPathError(name, float(u[k]), _why_jump(q[k - 1]))
             q[k] = q[k - 1] + d[b]
     else:
         for k in range(1, n):
@@ -69,7 +78,7 @@ def _ik_along(robot: RobotModel, T: F64, q_start: F64, name: str, u: F64) -> F64
             if not res.success:
                 raise SingularPathError(name, float(u[k]), "IK along the line did not converge")
             if np.max(np.abs(res.q - q[k - 1])) > _BRANCH_JUMP_RAD:
-                raise SingularPathError(name, float(u[k]), "the line needs an IK branch switch")
+                raise SingularPathError(name, float(u[k]), _why_jump(q[k - 1]))
             q[k] = res.q
     return q
 

@@ -84,6 +84,10 @@ MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.5, 0.5, 0.001, 0.5,
 # 2 N with the contact above, so a plan that ends the line on the table really marks.
 MARKER_PROTRUSION_M = 0.0005
 
+# Joint brakes while protective-stopped: viscous drag this strong stops a UR5 joint within a
+# few ms (our model of the spring-applied brakes, not a UR number).
+BRAKE_DAMPING_NM_S_RAD = 2000.0
+
 # Felt tip on paper: sliding friction ~0.2 (our estimate); small torsional / rolling friction.
 MARKER_FRICTION: tuple[float, float, float, float, float] = (0.2, 0.2, 0.005, 0.0001, 0.0001)
 
@@ -502,6 +506,7 @@ class Plant:
         self.data.qvel[:] = qd
         self._tool_force = None
         self._hold_q = None
+        self.model.dof_damping[:] = DAMPING_NM_S_RAD
         mujoco.mj_forward(self.model, self.data)
         self._kinematics_stale = False
 
@@ -586,6 +591,7 @@ class Plant:
         extrapolate_accel: bool,
         sat_run: NDArray[np.int64],
         push_force_n: Callable[[float], F64 | None] | None = None,
+        encoder_noise_rad: F64 | None = None,
     ) -> CycleInfo:
         """``n_steps`` physics steps of the servo on one held setpoint (one control cycle), the
         servo extrapolating ``q + qd tau (+ qdd tau^2/2)`` at the physics rate. The same law as
@@ -593,7 +599,9 @@ class Plant:
         ``qfrc_bias`` and mass matrix when no payload is hidden from the servo (identical to the
         nominal model then), from the nominal model otherwise. ``sat_run`` (6,) counts each
         joint's consecutive saturated steps and is updated in place. ``push_force_n(t)`` gives
-        an external tool force (3,) or None at each step's time."""
+        an external tool force (3,) or None at each step's time. ``encoder_noise_rad``
+        (n_steps, 6) is added to the joint angles the servo reads (its velocity estimate is
+        taken as filtered, noise-free)."""
         m, d = self.model, self.data
         h = self.physics_dt_s
         lim = self.torque_limit_nm
@@ -642,6 +650,8 @@ class Plant:
             qd = d.qvel
             # request = bias + Kp (q_c - q) + Kd (qd_c - qd) [+ M qdd]
             np.subtract(q_c, q, out=request)
+            if encoder_noise_rad is not None:
+                request -= encoder_noise_rad[i]
             request *= kp
             np.subtract(qd_c, qd, out=tmp)
             tmp *= kd
@@ -673,13 +683,17 @@ class Plant:
         return CycleInfo(applied, sat_cycle, force_max, point)
 
     def brake(self) -> None:
-        """Protective stop: from now on the servo holds the current position at zero velocity
-        (no inertia feedforward) and :meth:`step` ignores its commands, until
-        :meth:`release_brake` or :meth:`reset`."""
+        """Protective stop: the servo holds the current position at zero velocity (no inertia
+        feedforward), :meth:`step` ignores its commands, and the joint brakes engage, modelled
+        as a strong viscous drag (``BRAKE_DAMPING_NM_S_RAD``, integrated implicitly) so that the
+        arm stops even where its motors are too weak to hold it. Until :meth:`release_brake`
+        or :meth:`reset`."""
         self._hold_q = self.data.qpos.copy()
+        self.model.dof_damping[:] = BRAKE_DAMPING_NM_S_RAD
 
     def release_brake(self) -> None:
         self._hold_q = None
+        self.model.dof_damping[:] = DAMPING_NM_S_RAD
 
     @property
     def braked(self) -> bool:

@@ -301,7 +301,7 @@ def simulate(
         applied = pending.popleft()
         # ---------------------------------------------------------- physics
         tau, sat_cycle, contact = _physics(plant, applied, n_sub, physics_dt_s, sat_run,
-                                           push, push_dir, faults, t_k)
+                                           push, push_dir, faults, t_k, rng)
         if progress is not None and (k & 63) == 0:
             progress(min(1.0, (k + 1) / n_total) if n_total else leg / max(len(legs), 1))
         k += 1
@@ -312,7 +312,7 @@ def simulate(
         plant.clear_external()
         for _ in range(int(round(brake_s / dt))):
             tau, sat_cycle, contact = _physics(plant, hold, n_sub, physics_dt_s, sat_run,
-                                               False, push_dir, faults, k * dt)
+                                               False, push_dir, faults, k * dt, rng)
             k += 1
             record(k, buf.q_ref[-1], buf.T_ref[-1], buf.q_cmd[-1], buf.seg[-1])
     wall = time.perf_counter() - wall0
@@ -345,7 +345,7 @@ def simulate(
     )
 
 
-def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float):  # type: ignore[no-untyped-def]
+def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float, rng):  # type: ignore[no-untyped-def]
     """One control cycle of physics: the servo extrapolates the held setpoint."""
     push_fn = None
     if push:
@@ -355,9 +355,10 @@ def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, pus
         def push_fn(t: float) -> F64 | None:
             return f_push if t0 <= t < t1 else None
 
+    noise = rng.normal(0.0, faults.noise_rad, (n_sub, 6)) if faults.noise_rad > 0 else None
     info = plant.step_cycle(sp.q_rad, sp.qd_rad_s, sp.qdd_rad_s2, n_sub,
                             extrapolate_accel=sp.extrapolate_accel, sat_run=sat_run,
-                            push_force_n=push_fn)
+                            push_force_n=push_fn, encoder_noise_rad=noise)
     return info.torque_nm, info.saturated, (info.contact_force_n > 0.0, info.contact_force_n, info.contact_point_m)
 
 

@@ -1,0 +1,7 @@
+# expect: branch 0
+tool: {xyz_m: [0, 0, 0.10]}
+table_z_m: 0.0
+poses:
+  home:   {joints_deg: [0, -90, 90, -90, -90, 0]}
+  start: {xyz_m: [-0.15, -0.12, 0.0], rpy_deg: [90, 0, 0]}
+  target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]}

@@ -1,0 +1,8 @@
+# expect: gesture.fraction
+tool: {xyz_m: [0, 0, 0.10]}
+table_z_m: 0.0
+poses:
+  home:   {joints_deg: [0, -90, 90, -90, -90, 0]}
+  start:  {xyz_m: [-0.65, -0.25, 0.0], rpy_deg: [180, 0, 90]}
+  target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]}
+gesture: {toward: start, fraction: 0}

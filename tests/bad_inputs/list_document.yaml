@@ -1,0 +1,3 @@
+# expect: mapping
+- home
+- start

@@ -1,0 +1,2 @@
+# expect: poses
+table_z_m: 0.0

@@ -1,0 +1,116 @@
+"""Closed-loop accuracy on the demo, the regulate mode, and protective stops."""
+
+import numpy as np
+import pytest
+
+from ur5traj import se3
+from ur5traj.plan import build_plan
+from ur5traj.report import summarize
+from ur5traj.simulate import Faults, SimulationConfigError, simulate
+from ur5traj.task import load_task
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return build_plan(load_task("tasks/place_and_mark.yaml"))
+
+
+@pytest.fixture(scope="module")
+def runs(demo):
+    return {c: simulate(demo, controller=c) for c in ("pd", "rate", "gradient")}
+
+
+def _final_errors(plan, run):
+    """Position error of the measured tool at each segment's arrival against its waypoint,
+    computed here from the RunLog and the plan (independently of report.py)."""
+    out = []
+    for i, s in enumerate(plan.segments):
+        k = int(np.flatnonzero(run.segment_index == i)[-1])
+        assert abs(run.t_s[k] - s.t_end_s) < 1e-9  # the segment's last sample is its arrival
+        dp, _ = se3.pose_error(run.T_base_tool[k], plan.poses[s.to_pose].T_base_tool)
+        out.append(float(dp))
+    return np.array(out)
+
+
+def test_pd_tracks_within_1mm_and_marks(demo, runs):
+    run = runs["pd"]
+    assert run.completed and run.stop is None
+    # the reference is the plan's own FK: check the run logged it faithfully
+    assert np.allclose(run.T_base_tool_ref[: len(demo.trajectory)], demo.T_base_tool_ref)
+    assert run.tool_error_m.max() <= 1e-3
+    assert _final_errors(demo, run).max() <= 1e-4
+    s = summarize(demo, run)
+    assert [m.pose for m in s.marks] == ["start", "target"]
+    for m in s.marks:
+        assert m.contact and m.position_error_m <= 5e-4 and m.contact_force_n > 0.1
+
+
+def test_rate_tracks_within_2mm(demo, runs):
+    run = runs["rate"]
+    assert run.completed
+    assert run.tool_error_m.max() <= 2e-3
+    assert _final_errors(demo, run).max() <= 1e-4
+
+
+def test_gradient_final_errors_and_lag_reported(demo, runs):
+    run = runs["gradient"]
+    assert run.completed
+    assert _final_errors(demo, run).max() <= 5e-4
+    d = summarize(demo, run).to_dict()
+    assert d["lag_s"] is not None and d["lag_s"] >= 0.0
+
+
+def test_joint_torques_respect_limits(runs):
+    for run in runs.values():
+        assert np.all(np.abs(run.tau_nm) <= run.torque_limit_nm * (1 + 1e-12))
+
+
+def test_regulate_mode_completes_for_rate_and_gradient(demo):
+    for c in ("rate", "gradient"):
+        run = simulate(demo, controller=c, mode="regulate")
+        assert run.completed, (c, run.stop)
+        s = summarize(demo, run)
+        # every waypoint reached within the regulation tolerance (0.1 mm) at its leg's end
+        assert max(x.final_position_error_m for x in s.segments) <= 1e-4
+        assert s.cycle_time_s > demo.duration_s  # what the timed plan buys
+
+
+def test_weak_motors_protective_stop_torque(demo):
+    run = simulate(demo, faults=Faults(torque_scale=0.05))
+    assert not run.completed and run.stop is not None
+    assert run.stop.reason == "torque_saturated"
+    assert any(e.kind == "stop" for e in run.events)
+    # braked: the arm ends close to where it stopped
+    assert np.max(np.abs(run.qd_rad_s[-1])) < 0.5
+
+
+def test_absurd_gain_stops_safely(demo):
+    run = simulate(demo, controller="rate", gain_per_s=1e4)
+    assert run.stop is not None and run.stop.reason in ("joint_speed_limit", "torque_saturated", "tracking_error")
+    assert np.all(np.isfinite(run.q_rad))
+
+
+def test_noise_is_seeded(demo):
+    a = simulate(demo, controller="rate", faults=Faults(noise_rad=1e-4), seed=1)
+    b = simulate(demo, controller="rate", faults=Faults(noise_rad=1e-4), seed=1)
+    c = simulate(demo, controller="rate", faults=Faults(noise_rad=1e-4), seed=2)
+    assert np.array_equal(a.q_rad, b.q_rad) and not np.array_equal(a.q_rad, c.q_rad)
+
+
+def test_bad_configuration_is_a_typed_error(demo):
+    with pytest.raises(SimulationConfigError, match="noise_rad"):
+        simulate(demo, faults=Faults(noise_rad=float("nan")))
+    with pytest.raises(SimulationConfigError, match="regulate"):
+        simulate(demo, controller="pd", mode="regulate")
+
+
+def test_interrupt_keeps_what_ran(demo):
+    calls = {"n": 0}
+
+    def stop_after_100():
+        calls["n"] += 1
+        return calls["n"] > 100
+
+    run = simulate(demo, should_stop=stop_after_100)
+    assert run.interrupted and not run.completed and run.stop is None
+    assert len(run) == 101
