@@ -208,3 +208,17 @@ def test_round_trip_near_wrist_singularity(q5, q1, q6):
     assert valid.any()
     TS = fk(PEN, S[valid])
     assert np.max(np.abs(TS - T)) < 1e-7
+
+
+def test_single_pose_path_matches_batched(rng):
+    import dataclasses
+
+    dh = dataclasses.replace(UR5.dh, theta_offset_rad=np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6]))
+    robot = UR5.with_dh(dh).with_tool(se3.make_T(se3.rpy_to_R([0.1, 0.2, 0.3]), [0.01, 0, 0.1]))
+    q = rng.uniform(-np.pi, np.pi, (500, 6))
+    q[:50, 4] = 0.0  # the singular ones go through the batched code in both cases
+    T = fk(robot, q)
+    batched = ik.solve_analytic(robot, T)
+    single = np.array([ik.solve_analytic(robot, T[k]) for k in range(500)])
+    assert np.array_equal(np.isnan(batched), np.isnan(single))
+    assert np.nanmax(_angle_dist(batched, single)) < 1e-11

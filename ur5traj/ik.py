@@ -10,6 +10,7 @@ elbow ``e`` (0: ``q3 = +acos(..)``, 1: ``q3 = -acos(..)``).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol
@@ -41,6 +42,17 @@ _ACOS_TOL = 1e-10
 
 def ur_family_mismatch(robot: RobotModel) -> str:
     """Why the closed form does not apply to ``robot``'s DH table ("" if it does)."""
+    return _robot_constants(robot)[0]
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_constants(robot: RobotModel) -> tuple[str, F64, F64]:
+    """(family mismatch, inv(T_base_link0), inv(T_flange_tool)), once per model (models are
+    frozen and hashed by identity)."""
+    return _family_mismatch(robot), se3.inv_T(robot.T_base_link0), se3.inv_T(robot.T_flange_tool)
+
+
+def _family_mismatch(robot: RobotModel) -> str:
     dh = robot.dh
     if np.max(np.abs(dh.alpha_rad - _UR_ALPHA)) > _FAMILY_TOL:
         return "alpha must be [pi/2, 0, 0, pi/2, -pi/2, 0]"
@@ -107,15 +119,19 @@ def solve_analytic(
     ``reach_tolerance`` > 0 returns the nearest configuration for poses just out of reach
     (cosines up to ``1 + reach_tolerance`` clipped): approximate seeds for numeric polishing.
     """
-    why = ur_family_mismatch(robot)
+    why, inv_base, inv_tool = _robot_constants(robot)
     if why:
         raise UnsupportedRobotError(robot.name, why)
     T = np.asarray(T_base_tool, dtype=np.float64)
+    # Flange in DH frame 0.
+    T06 = inv_base @ T @ inv_tool
+    if T.shape == (4, 4):
+        one = _solve_analytic_one(robot, T06, reach_tolerance)
+        if one is not None:
+            return one
     a, d = robot.dh.a_m, robot.dh.d_m
     a2, a3, d1, d4, d5, d6 = a[1], a[2], d[0], d[3], d[4], d[5]
     alpha = robot.dh.alpha_rad
-    # Flange in DH frame 0.
-    T06 = se3.inv_T(robot.T_base_link0) @ T @ se3.inv_T(robot.T_flange_tool)
     R = T06[..., :3, :3]
     p06 = T06[..., :3, 3]
 
@@ -223,6 +239,67 @@ def solve_analytic(
     return q.reshape(T.shape[:-2] + (8, 6))
 
 
+def _solve_analytic_one(robot: RobotModel, T06: F64, reach_tolerance: float) -> F64 | None:
+    """:func:`solve_analytic` for one flange pose in frame 0, in scalar arithmetic (five times
+    faster than the batched code on a single pose). The planar part uses closed forms for the
+    frame 4 origin (``p05 + d5 y5``) and the x4 axis (``c5 x5 - s5 z5``) of the UR family.
+    Returns None at the wrist singularity, which the batched code handles."""
+    a, d = robot.dh.a_m, robot.dh.d_m
+    a2, a3, d1, d4, d5, d6 = float(a[1]), float(a[2]), float(d[0]), float(d[3]), float(d[4]), float(d[5])
+    off = robot.dh.theta_offset_rad.tolist()
+    (r00, r01, r02, px_), (r10, r11, r12, py_), (r20, r21, r22, pz_) = T06[:3].tolist()
+    wx, wy, wz = px_ - d6 * r02, py_ - d6 * r12, pz_ - d6 * r22  # p05
+    r = math.hypot(wx, wy)
+    out = np.full((8, 6), np.nan)
+    if r == 0.0 or abs(d4 / r) > 1.0 + reach_tolerance:
+        return out
+    acos1 = math.acos(max(-1.0, min(1.0, d4 / r)))
+    phi = math.atan2(wy, wx)
+    lim3 = 1.0 + reach_tolerance
+    two_pi = 2.0 * math.pi
+    for i_s, sg1 in enumerate((1.0, -1.0)):
+        th1 = phi + sg1 * acos1 + 0.5 * math.pi
+        s1, c1 = math.sin(th1), math.cos(th1)
+        c5 = r02 * s1 - r12 * c1
+        x6 = r00 * s1 - r10 * c1
+        y6 = -r01 * s1 + r11 * c1
+        m5 = math.hypot(x6, y6)
+        if m5 < WRIST_SINGULAR_SIN:
+            return None
+        for i_w, sg in enumerate((1.0, -1.0)):
+            th5 = math.atan2(sg * m5, c5)
+            th6 = math.atan2(sg * y6, sg * x6)
+            s5, cc5 = math.sin(th5), math.cos(th5)
+            s6, c6 = math.sin(th6), math.cos(th6)
+            # frame 4 origin = p05 + d5 y5, y5 = s6 x6 + c6 y6 (columns of R06)
+            vx = wx + d5 * (s6 * r00 + c6 * r01)
+            vy = wy + d5 * (s6 * r10 + c6 * r11)
+            vz = wz + d5 * (s6 * r20 + c6 * r21) - d1
+            px = c1 * vx + s1 * vy
+            py = vz
+            c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+            if abs(c3) > lim3:
+                continue
+            acos3 = math.acos(max(-1.0, min(1.0, c3)))
+            # x4 = c5 x5 - s5 z5, x5 = c6 x6 - s6 y6: its angle in the plane of frame 1
+            x4x = cc5 * (c6 * r00 - s6 * r01) - s5 * r02
+            x4y = cc5 * (c6 * r10 - s6 * r11) - s5 * r12
+            x4z = cc5 * (c6 * r20 - s6 * r21) - s5 * r22
+            phi234 = math.atan2(x4z, c1 * x4x + s1 * x4y)
+            base = math.atan2(py, px)
+            for i_e, sg3 in enumerate((1.0, -1.0)):
+                th3 = sg3 * acos3
+                th2 = base - math.atan2(a3 * math.sin(th3), a2 + a3 * math.cos(th3))
+                th4 = phi234 - th2 - th3
+                row = out[4 * i_s + 2 * i_w + i_e]
+                for j, th in enumerate((th1, th2, th3, th4, th5, th6)):
+                    v = math.fmod(th - off[j] + math.pi, two_pi)
+                    v = v + two_pi if v < 0.0 else v
+                    v -= math.pi
+                    row[j] = v + two_pi if v <= -math.pi else v
+    return out
+
+
 def wrist_singular(q: ArrayLike, *, tol: float = 1e-6) -> NDArray[np.bool_]:
     """True where ``|sin q5| < tol`` (..., 6) -> (...,): q6 and q4 then share one axis."""
     q = np.asarray(q, dtype=np.float64)
@@ -282,11 +359,26 @@ class IKResult(NamedTuple):
     restarts: int
 
 
+def _rotvec_one(R: F64) -> F64:
+    """``se3.so3_log`` for one matrix, in scalar arithmetic (the numeric IK's inner loop);
+    hands the rare case near pi to the batched version."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    if c < -0.9:
+        return se3.so3_log(R)
+    sx = 0.5 * (R[2, 1] - R[1, 2])
+    sy = 0.5 * (R[0, 2] - R[2, 0])
+    sz = 0.5 * (R[1, 0] - R[0, 1])
+    s = math.sqrt(sx * sx + sy * sy + sz * sz)
+    theta = math.atan2(s, c)
+    k = 1.0 + theta * theta / 6.0 if theta < 1e-3 else theta / s
+    return np.array([sx * k, sy * k, sz * k])
+
+
 def _pose_residual(T: F64, T_goal: F64) -> F64:
     """[p_goal - p; log(R_goal R^T)] in the base frame (6,)."""
     e = np.empty(6)
     e[:3] = T_goal[:3, 3] - T[:3, 3]
-    e[3:] = se3.so3_log(T_goal[:3, :3] @ T[:3, :3].T)
+    e[3:] = _rotvec_one(T_goal[:3, :3] @ T[:3, :3].T)
     return e
 
 
@@ -323,7 +415,7 @@ def _dls(
         Jr = J[rows]
         lam = k * cost + 1e-14
         JJt = Jr @ Jr.T
-        JJt[np.diag_indices_from(JJt)] += lam
+        JJt.flat[:: JJt.shape[0] + 1] += lam
         dq = Jr.T @ np.linalg.solve(JJt, e)
         if nullspace is not None and null_iters < max_iterations // 2:
             g = nullspace_gain * nullspace.gradient(robot, q)
@@ -392,7 +484,8 @@ def solve_numeric(
     total_iters = 0
     # Intermediate waypoints for far targets.
     T0 = fk(robot, q)
-    dp, dang = se3.pose_error(T0, T_goal)
+    e0 = _pose_residual(T0, T_goal)
+    dp, dang = float(np.linalg.norm(e0[:3])), float(np.linalg.norm(e0[3:]))
     n_way = int(max(math.ceil(dp / waypoint_step_m), 0 if position_only else math.ceil(dang / waypoint_step_rad), 1))
     for i in range(1, n_way):
         T_i = _interpolate_pose(T0, T_goal, i / n_way)

@@ -45,11 +45,41 @@ def dh_transforms(robot: RobotModel, q: ArrayLike) -> F64:
 
 def fk_frames(robot: RobotModel, q: ArrayLike) -> F64:
     """Base frame and DH frames 1..6 in the base frame: (..., 7, 4, 4)."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape == (6,):
+        return _fk_frames_one(robot, q)
     A = dh_transforms(robot, q)
     out = np.empty(A.shape[:-3] + (7, 4, 4))
     out[..., 0, :, :] = robot.T_base_link0
     for i in range(6):
         out[..., i + 1, :, :] = out[..., i, :, :] @ A[..., i, :, :]
+    return out
+
+
+def _fk_frames_one(robot: RobotModel, q: F64) -> F64:
+    """:func:`fk_frames` for one configuration, with fewer numpy calls (the numeric IK and the
+    controllers call it once per iteration)."""
+    dh = robot.dh
+    theta = q + dh.theta_offset_rad
+    ct = np.cos(theta).tolist()
+    st = np.sin(theta).tolist()
+    ca = np.cos(dh.alpha_rad).tolist()
+    sa = np.sin(dh.alpha_rad).tolist()
+    a = dh.a_m.tolist()
+    d = dh.d_m.tolist()
+    out = np.empty((7, 4, 4))
+    out[0] = robot.T_base_link0
+    for i in range(6):
+        c, s = ct[i], st[i]
+        A = np.array(
+            [
+                [c, -s * ca[i], s * sa[i], a[i] * c],
+                [s, c * ca[i], -c * sa[i], a[i] * s],
+                [0.0, sa[i], ca[i], d[i]],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
+        np.matmul(out[i], A, out=out[i + 1])
     return out
 
 
@@ -62,8 +92,12 @@ def _jacobian_from_frames(frames: F64, T_tool: F64) -> F64:
     z = frames[..., :6, :3, 2]  # joint i axis is z of frame i-1
     o = frames[..., :6, :3, 3]
     p = T_tool[..., None, :3, 3]
+    r = p - o
     J = np.empty(frames.shape[:-3] + (6, 6))
-    J[..., :3, :] = np.swapaxes(np.cross(z, p - o), -1, -2)
+    # z x r written out: np.cross is several times slower on small arrays
+    J[..., 0, :] = z[..., 1] * r[..., 2] - z[..., 2] * r[..., 1]
+    J[..., 1, :] = z[..., 2] * r[..., 0] - z[..., 0] * r[..., 2]
+    J[..., 2, :] = z[..., 0] * r[..., 1] - z[..., 1] * r[..., 0]
     J[..., 3:, :] = np.swapaxes(z, -1, -2)
     return J
 
