@@ -233,7 +233,8 @@ def simulate(
             T_ref = plan.poses[legs[leg].to_pose].T_base_tool
             q_ref = plan.poses[legs[leg].to_pose].q_rad
         if seg != last_seg:
-            events.append(Event(t_k, "segment", f"{segment_names[seg]} starts"))
+            t_ev = plan.segments[seg].t_start_s if mode == "track" else t_k
+            events.append(Event(t_ev, "segment", f"{segment_names[seg]} starts"))
             last_seg = seg
         # ---------------------------------------------------------- measure, monitor
         q_true = plant.q
