@@ -404,6 +404,7 @@ class CycleInfo(NamedTuple):
     saturated: NDArray[np.bool_]  # (6,) saturated during any step of the cycle
     contact_force_n: float  # peak marker-table normal force during the cycle
     contact_point_m: F64  # (3,) contact point at that peak (NaN without contact)
+    torque_request_nm: F64  # (6,) the servo's torque before clipping, last step
 
 
 _NAN3 = np.full(3, np.nan)
@@ -554,32 +555,16 @@ class Plant:
         """One physics step with the joint servo:
         ``tau = [M(q) qdd_cmd] + Kp (q_cmd - q) + Kd (qd_cmd - qd) + bias(q, qd)``, clipped at
         +-torque limit (x torque_scale). q, qd are the state at the start of the step; M and the
-        bias come from the nominal model. While braked the commands are ignored (see
-        :meth:`brake`)."""
-        m, d = self.model, self.data
-        if self._hold_q is not None:
-            q_c, qd_c, qdd_c = self._hold_q, np.zeros(6), None
-        else:
-            q_c = _vec6("q_cmd", q_cmd)
-            qd_c = _vec6("qd_cmd", qd_cmd)
-            qdd_c = None if qdd_cmd is None else _vec6("qdd_cmd", qdd_cmd)
-        # Position and velocity stages at the current state (kinematics, contacts, bias).
-        mujoco.mj_step1(m, d)
-        q = d.qpos.copy()
-        qd = d.qvel.copy()
-        request = (
-            self.nominal_torque_nm(q, qd, qdd_c) + self._kp * (q_c - q) + self._kd * (qd_c - qd)
-        )
-        lim = self.torque_limit_nm
-        applied = np.clip(request, -lim, lim)
-        d.ctrl[:] = applied
-        if self._tool_force is not None:
-            self._update_tool_wrench()
-        mujoco.mj_step2(m, d)
-        self._kinematics_stale = True
-        return StepInfo(
-            float(d.time), d.qpos.copy(), d.qvel.copy(), applied, request, np.abs(request) > lim
-        )
+        bias are those of the nominal (payload-free) model. While braked the commands are
+        ignored (see :meth:`brake`). The same law as :meth:`step_cycle` with one step."""
+        q_c = _vec6("q_cmd", q_cmd)
+        qd_c = _vec6("qd_cmd", qd_cmd)
+        qdd_c = np.zeros(6) if qdd_cmd is None else _vec6("qdd_cmd", qdd_cmd)
+        info = self.step_cycle(q_c, qd_c, qdd_c, 1, extrapolate_accel=False,
+                               sat_run=np.zeros(6, dtype=np.int64))
+        d = self.data
+        return StepInfo(float(d.time), d.qpos.copy(), d.qvel.copy(), info.torque_nm,
+                        info.torque_request_nm, info.saturated)
 
     def step_cycle(
         self,
@@ -680,7 +665,7 @@ class Plant:
                 if c.in_contact and c.force_n >= force_max:
                     force_max, point = c.force_n, c.point_m
         self._kinematics_stale = True
-        return CycleInfo(applied, sat_cycle, force_max, point)
+        return CycleInfo(applied, sat_cycle, force_max, point, request.copy())
 
     def brake(self) -> None:
         """Protective stop: the servo holds the current position at zero velocity (no inertia
