@@ -152,6 +152,7 @@ class Row:
     peer_value: str = "-"
     ratio: str = "-"  # ours / peer, formatted
     ok: bool | None = None  # None: no target
+    why: str = ""  # which check missed, shown after MISS
 
 
 class Table:
@@ -172,6 +173,8 @@ class Table:
         cells = [head]
         for r in self.rows:
             verdict = "-" if r.ok is None else ("PASS" if r.ok else "MISS")
+            if r.ok is False and r.why:
+                verdict += f" ({r.why})"
             cells.append((r.metric, r.value, r.target, r.peer, r.peer_value, r.ratio, verdict))
         widths = [max(len(c[i]) for c in cells) for i in range(len(head))]
         right = {1, 4, 5}

@@ -136,8 +136,8 @@ def bench_analytic(peers, robot, T, table: Table) -> None:  # type: ignore[no-un
         for t, s in zip(Ts, S[:N_SINGLE]):
             for qp in urik.inverse_kinematics(t):
                 total += 1
-                d = np.abs(se3.wrap_angle(s - qp))
-                found += bool(np.any(np.nanmax(d, axis=-1) < 1e-7))
+                d = np.abs(se3.wrap_angle(np.where(np.isfinite(s), s, 1e3) - qp))
+                found += bool(np.any(np.max(d, axis=-1) < 1e-7))
         line += f"; ur-analytic-ik's {total} solutions on {N_SINGLE} poses: {found} among ours"
     table.note(line)
 
@@ -146,9 +146,9 @@ def bench_analytic(peers, robot, T, table: Table) -> None:  # type: ignore[no-un
     one = paired(lambda: ik.solve_analytic(robot, nxt()),
                  (lambda: urik.inverse_kinematics(nxt_p())) if urik is not None else None,
                  number=N_SINGLE, repeat=REPEAT)
-    table.add(Row("analytic IK, one pose a call", fmt_time(one.ours_s, "us"),
+    table.add(Row("IK closed form, 1 pose a call", fmt_time(one.ours_s, "us"),
                   f"<= {fmt_time(TARGET_IK_ONE_S, 'us')}",
-                  "ur-analytic-ik, one pose a call" if urik else NOT_INSTALLED,
+                  "ur-analytic-ik" if urik else NOT_INSTALLED,
                   fmt_time(one.peer_s, "us"), fmt_ratio(one.ratio), one.ours_s <= TARGET_IK_ONE_S))
 
     T_all = [np.ascontiguousarray(t) for t in T]
@@ -164,33 +164,34 @@ def bench_analytic(peers, robot, T, table: Table) -> None:  # type: ignore[no-un
     ratio = batch.ratio
     ok_abs = per_pose <= TARGET_IK_BATCH_S
     ok_rel = math.isfinite(ratio) and ratio <= TARGET_IK_BATCH_VS_COMPILED
-    table.add(Row(f"analytic IK, per pose in a batch of {T.shape[0]}", fmt_time(per_pose, "us"),
+    table.add(Row(f"IK closed form, batch {T.shape[0]}, per pose", fmt_time(per_pose, "us"),
                   f"<= {fmt_time(TARGET_IK_BATCH_S, 'us')}, <= 0.33x peer",
-                  "ur-analytic-ik, a loop of one-pose calls" if urik else NOT_INSTALLED,
+                  "ur-analytic-ik loop" if urik else NOT_INSTALLED,
                   fmt_time(batch.peer_s / T.shape[0], "us"), fmt_ratio(ratio),
-                  ok_abs and ok_rel))
+                  ok_abs and ok_rel,
+                  ", ".join(w for w, ok in (("time", ok_abs), ("ratio", ok_rel)) if not ok)))
     # the numpy per-call closed form: ur5traj's own solver called once per pose
     loop_vs = paired(lambda: ik.solve_analytic(robot, T[:1000]),
                      lambda: [ik.solve_analytic(robot, t) for t in T[:1000]], number=1, repeat=3)
-    table.add(Row("analytic IK, batch of 1000 vs same poses one a call",
+    table.add(Row("IK closed form, batch 1000, per pose",
                   fmt_time(loop_vs.ours_s / 1000, "us"), "-",
-                  "ur5traj solve_analytic in a Python loop", fmt_time(loop_vs.peer_s / 1000, "us"),
+                  "ur5traj 1 pose a call", fmt_time(loop_vs.peer_s / 1000, "us"),
                   fmt_ratio(loop_vs.ratio)))
 
 
 def bench_numeric(peers, robot, q_true, T, rng, table: Table) -> None:  # type: ignore[no-untyped-def]
     bot = peers.get("rtb")
     cases = (
-        (f"nearby seed (q_true + N(0, {SEED_NOISE_RAD} rad))", N_NUM_NEAR,
+        (f"nearby seed (q_true + N(0, {SEED_NOISE_RAD} rad))", "near seed", N_NUM_NEAR,
          q_true[:N_NUM_NEAR] + rng.normal(0.0, SEED_NOISE_RAD, (N_NUM_NEAR, 6))),
-        ("random seed (uniform +-pi)", N_NUM_RANDOM, rng.uniform(-np.pi, np.pi, (N_NUM_RANDOM, 6))),
+        ("random seed (uniform +-pi)", "random seed", N_NUM_RANDOM, rng.uniform(-np.pi, np.pi, (N_NUM_RANDOM, 6))),
     )
 
     def solved(q, T_goal) -> bool:  # type: ignore[no-untyped-def]
         dp, da = se3.pose_error(fk(robot, q), T_goal)
         return bool(dp <= SUCCESS_TOL and da <= SUCCESS_TOL)
 
-    for label, n, seeds in cases:
+    for label, short, n, seeds in cases:
         t_ours, t_peer = [], []
         ok_ours = ok_peer = flag_ours = kept_ours = kept_peer = 0
         iters = []
@@ -219,15 +220,15 @@ def bench_numeric(peers, robot, q_true, T, rng, table: Table) -> None:  # type: 
         med, p95 = median(t_ours), percentile(t_ours, 95)
         pmed = median(t_peer) if t_peer else math.nan
         pp95 = percentile(t_peer, 95) if t_peer else math.nan
-        peer_name = "roboticstoolbox ik_LM (C++)" if bot is not None else NOT_INSTALLED
-        table.add(Row(f"numeric IK median, {label}", fmt_time(med, "ms"),
+        peer_name = "rtb ik_LM" if bot is not None else NOT_INSTALLED
+        table.add(Row(f"IK numeric, {short}: median", fmt_time(med, "ms"),
                       f"<= {fmt_time(TARGET_NUM_MEDIAN_S, 'ms')}", peer_name,
                       fmt_time(pmed, "ms"), fmt_ratio(med / pmed if t_peer else math.nan),
                       med <= TARGET_NUM_MEDIAN_S))
-        table.add(Row(f"numeric IK p95, {label}", fmt_time(p95, "ms"), "-", peer_name,
+        table.add(Row(f"IK numeric, {short}: p95", fmt_time(p95, "ms"), "-", peer_name,
                       fmt_time(pp95, "ms"), fmt_ratio(p95 / pp95 if t_peer else math.nan)))
         peer_rate = f"{100 * ok_peer / n:.1f} %" if bot is not None else "-"
-        table.add(Row(f"numeric IK success, {label}", f"{100 * ok_ours / n:.1f} %", "-", peer_name,
+        table.add(Row(f"IK numeric, {short}: success", f"{100 * ok_ours / n:.1f} %", "-", peer_name,
                       peer_rate, "-"))
         extra = ""
         if "nearby" in label:
@@ -246,26 +247,26 @@ def bench_fk_jac(peers, robot, q, table: Table) -> None:  # type: ignore[no-unty
     r = paired(lambda: fk(robot, nxt()),
                (lambda: urik.forward_kinematics(*nxt_u())) if urik else None,
                number=N_SINGLE, repeat=REPEAT)
-    table.add(Row("FK, one configuration a call", fmt_time(r.ours_s, "us"), "-",
-                  "ur-analytic-ik forward_kinematics" if urik else NOT_INSTALLED,
+    table.add(Row("FK, 1 config a call", fmt_time(r.ours_s, "us"), "-",
+                  "ur-analytic-ik" if urik else NOT_INSTALLED,
                   fmt_time(r.peer_s, "us"), fmt_ratio(r.ratio)))
     nxt = _cycle(qs)
     r = paired(lambda: fk(robot, nxt()), (lambda: ets.eval(nxt_e())) if ets else None,
                number=N_SINGLE, repeat=REPEAT)
-    table.add(Row("FK, one configuration a call", fmt_time(r.ours_s, "us"), "-",
-                  "roboticstoolbox ETS.eval" if ets else NOT_INSTALLED,
+    table.add(Row("FK, 1 config a call", fmt_time(r.ours_s, "us"), "-",
+                  "rtb ETS.eval" if ets else NOT_INSTALLED,
                   fmt_time(r.peer_s, "us"), fmt_ratio(r.ratio)))
     n = q.shape[0]
     r = paired(lambda: fk(robot, q), (lambda: ets.eval(q)) if ets else None, number=1, repeat=REPEAT)
-    table.add(Row(f"FK, per configuration in a batch of {n}", fmt_time(r.ours_s / n, "us"), "-",
-                  "roboticstoolbox ETS.eval (batched)" if ets else NOT_INSTALLED,
+    table.add(Row(f"FK, batch {n}, per config", fmt_time(r.ours_s / n, "us"), "-",
+                  "rtb ETS.eval batched" if ets else NOT_INSTALLED,
                   fmt_time(r.peer_s / n, "us"), fmt_ratio(r.ratio)))
 
     nxt, nxt_e = _cycle(qs), _cycle(qs)
     r = paired(lambda: jacobian_body(robot, nxt()), (lambda: ets.jacobe(nxt_e())) if ets else None,
                number=N_SINGLE, repeat=REPEAT)
-    table.add(Row("body Jacobian, one configuration a call", fmt_time(r.ours_s, "us"), "-",
-                  "roboticstoolbox ETS.jacobe" if ets else NOT_INSTALLED,
+    table.add(Row("body Jacobian, 1 config a call", fmt_time(r.ours_s, "us"), "-",
+                  "rtb ETS.jacobe" if ets else NOT_INSTALLED,
                   fmt_time(r.peer_s, "us"), fmt_ratio(r.ratio)))
     q_list = [np.ascontiguousarray(x) for x in q]
 
@@ -275,9 +276,9 @@ def bench_fk_jac(peers, robot, q, table: Table) -> None:  # type: ignore[no-unty
             f(x)
 
     r = paired(lambda: jacobian_body(robot, q), ets_loop if ets else None, number=1, repeat=REPEAT)
-    table.add(Row(f"body Jacobian, per configuration in a batch of {n}",
+    table.add(Row(f"body Jacobian, batch {n}, per config",
                   fmt_time(r.ours_s / n, "us"), "-",
-                  "roboticstoolbox ETS.jacobe in a loop (no batch API)" if ets else NOT_INSTALLED,
+                  "rtb ETS.jacobe loop" if ets else NOT_INSTALLED,
                   fmt_time(r.peer_s / n, "us"), fmt_ratio(r.ratio)))
 
 

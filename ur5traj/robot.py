@@ -18,7 +18,8 @@ from ur5traj.errors import Ur5TrajError
 F64 = NDArray[np.float64]
 
 
-def _frozen(a: ArrayLike, shape: tuple[int, ...]) -> F64:
+def frozen_array(a: ArrayLike, shape: tuple[int, ...]) -> F64:
+    """A read-only float64 copy of ``a`` with exactly ``shape`` (ValueError otherwise)."""
     arr = np.array(a, dtype=np.float64)
     if arr.shape != shape:
         raise ValueError(f"expected shape {shape}, got {arr.shape}")
@@ -38,7 +39,7 @@ class DHTable:
 
     def __post_init__(self) -> None:
         for name in ("a_m", "d_m", "alpha_rad", "theta_offset_rad"):
-            object.__setattr__(self, name, _frozen(getattr(self, name), (6,)))
+            object.__setattr__(self, name, frozen_array(getattr(self, name), (6,)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,9 +53,9 @@ class JointLimits:
     torque_nm: F64
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position_rad", _frozen(self.position_rad, (6, 2)))
+        object.__setattr__(self, "position_rad", frozen_array(self.position_rad, (6, 2)))
         for name in ("velocity_rad_s", "acceleration_rad_s2", "jerk_rad_s3", "torque_nm"):
-            object.__setattr__(self, name, _frozen(getattr(self, name), (6,)))
+            object.__setattr__(self, name, frozen_array(getattr(self, name), (6,)))
 
     def scaled(self, speed_scale: float) -> JointLimits:
         """Limits for a slower plan: velocity x s, acceleration x s^2, jerk x s^3.
@@ -102,11 +103,11 @@ class RobotModel:
     T_flange_tool: F64 = field(default_factory=lambda: np.eye(4))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", _frozen(self.mass_kg, (6,)))
-        object.__setattr__(self, "com_m", _frozen(self.com_m, (6, 3)))
-        object.__setattr__(self, "inertia_kg_m2", _frozen(self.inertia_kg_m2, (6, 3)))
-        object.__setattr__(self, "T_base_link0", _frozen(self.T_base_link0, (4, 4)))
-        object.__setattr__(self, "T_flange_tool", _frozen(self.T_flange_tool, (4, 4)))
+        object.__setattr__(self, "mass_kg", frozen_array(self.mass_kg, (6,)))
+        object.__setattr__(self, "com_m", frozen_array(self.com_m, (6, 3)))
+        object.__setattr__(self, "inertia_kg_m2", frozen_array(self.inertia_kg_m2, (6, 3)))
+        object.__setattr__(self, "T_base_link0", frozen_array(self.T_base_link0, (4, 4)))
+        object.__setattr__(self, "T_flange_tool", frozen_array(self.T_flange_tool, (4, 4)))
         if len(self.joint_names) != 6:
             raise ValueError("a RobotModel has 6 joints")
 

@@ -39,7 +39,7 @@ from pydantic import (
 from ur5traj import se3
 from ur5traj.errors import TaskError
 from ur5traj.kinematics import fk
-from ur5traj.robot import BUILTIN_ROBOTS, RobotModel, builtin_robot
+from ur5traj.robot import BUILTIN_ROBOTS, RobotModel, builtin_robot, frozen_array
 from ur5traj.sequence import build_sequence
 
 F64 = NDArray[np.float64]
@@ -79,12 +79,7 @@ PLACE_AND_MARK = "place_and_mark"
 # ----------------------------------------------------------------------------- values
 
 
-def _readonly(a: Any, shape: tuple[int, ...]) -> F64:
-    arr = np.array(a, dtype=np.float64)
-    if arr.shape != shape:
-        raise ValueError(f"expected shape {shape}, got {arr.shape}")
-    arr.setflags(write=False)
-    return arr
+_readonly = frozen_array  # read-only arrays, as in the robot model
 
 
 @dataclass(frozen=True, eq=False)
@@ -748,13 +743,15 @@ def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
     build_sequence(task)  # zero-length lines and the like
 
 
-def _task_from_file_model(m: _TaskFile, default_name: str, source: str) -> Task:
+def _build_task(m: _TaskFile | _ResolvedTask, *, name: str, T_tool: F64,
+                poses: dict[str, PoseSpec], source: str) -> Task:
+    """The Task of a validated file or resolved model (the two share every other field)."""
     task = Task(
-        name=m.name if m.name is not None else default_name,
+        name=name,
         robot_name=m.robot,
-        T_flange_tool=m.tool.T(),
+        T_flange_tool=T_tool,
         table_z_m=m.table_z_m,
-        poses={n: p.to_spec(n) for n, p in m.poses.items()},
+        poses=poses,
         hover_m=m.hover_m,
         gesture=None if m.gesture is None else Gesture(m.gesture.toward, m.gesture.fraction),
         speed_scale=m.limits.speed_scale,
@@ -765,6 +762,16 @@ def _task_from_file_model(m: _TaskFile, default_name: str, source: str) -> Task:
     )
     _check(task, {n: p.key() for n, p in m.poses.items()})
     return task
+
+
+def _task_from_file_model(m: _TaskFile, default_name: str, source: str) -> Task:
+    return _build_task(
+        m,
+        name=m.name if m.name is not None else default_name,
+        T_tool=m.tool.T(),
+        poses={n: p.to_spec(n) for n, p in m.poses.items()},
+        source=source,
+    )
 
 
 def _check_transform(path: str, T: F64) -> None:
@@ -783,22 +790,7 @@ def _task_from_resolved_model(m: _ResolvedTask, source: str) -> Task:
     for n, p in poses.items():
         if p.T_base_tool is not None:
             _check_transform(f"poses.{n}.T_base_tool", p.T_base_tool)
-    task = Task(
-        name=m.name,
-        robot_name=m.robot,
-        T_flange_tool=T_tool,
-        table_z_m=m.table_z_m,
-        poses=poses,
-        hover_m=m.hover_m,
-        gesture=None if m.gesture is None else Gesture(m.gesture.toward, m.gesture.fraction),
-        speed_scale=m.limits.speed_scale,
-        tool_speed_m_s=m.limits.tool_speed_m_s,
-        control_rate_hz=m.control_rate_hz,
-        sequence=None if m.sequence is None else tuple(s.to_step() for s in m.sequence),
-        source=source,
-    )
-    _check(task, {n: p.key() for n, p in m.poses.items()})
-    return task
+    return _build_task(m, name=m.name, T_tool=T_tool, poses=poses, source=source)
 
 
 def _guarded(source: str, build: Any) -> Task:
