@@ -138,7 +138,8 @@ def bench_analytic(peers, robot, T, table: Table) -> None:  # type: ignore[no-un
                 total += 1
                 d = np.abs(se3.wrap_angle(np.where(np.isfinite(s), s, 1e3) - qp))
                 found += bool(np.any(np.max(d, axis=-1) < 1e-7))
-        line += f"; ur-analytic-ik's {total} solutions on {N_SINGLE} poses: {found} among ours"
+        line += (f"; on {N_SINGLE} poses ur-analytic-ik finds {total} solutions, ours "
+                 f"{int(ok[:N_SINGLE].sum())}, and {found} of its are among ours")
     table.note(line)
 
     nxt = _cycle(Ts)
@@ -295,6 +296,13 @@ def main() -> None:
     bench_analytic(peers, robot, T, table)
     bench_numeric(peers, robot, q, T, rng, table)
     bench_fk_jac(peers, robot, q, table)
+    table.note("peers: ur-analytic-ik = its compiled ur5.inverse_kinematics / forward_kinematics, "
+               "one pose a call (loop: over the whole batch; the issue's 0.33x target is against "
+               "this measured time, not the ~18 us quoted); rtb = roboticstoolbox's compiled ETS "
+               "kinematics and C++ Levenberg-Marquardt ik_LM (tol E <= 1e-20, ~1.4e-10 residual) "
+               "on a DHRobot of our table; 'ur5traj 1 pose a call' = our own numpy closed form in "
+               "a Python loop. Success = our FK within 1e-8 m / 1e-8 rad of the goal, whoever "
+               "solved it.")
     table.note("ours/peer < 1 means ur5traj is faster; every ratio is the median of ratios of "
                "back-to-back timings in this run.")
     table.note(f"total bench time {time.perf_counter() - t_start:.1f} s")

@@ -79,7 +79,6 @@ PLACE_AND_MARK = "place_and_mark"
 # ----------------------------------------------------------------------------- values
 
 
-_readonly = frozen_array  # read-only arrays, as in the robot model
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,7 +98,7 @@ class PoseSpec:
             if len(self.joints_rad) != 6:
                 raise ValueError("joints_rad has 6 angles")
         if self.T_base_tool is not None:
-            object.__setattr__(self, "T_base_tool", _readonly(self.T_base_tool, (4, 4)))
+            object.__setattr__(self, "T_base_tool", frozen_array(self.T_base_tool, (4, 4)))
 
     @property
     def taught(self) -> bool:
@@ -142,7 +141,7 @@ class Task:
     source: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "T_flange_tool", _readonly(self.T_flange_tool, (4, 4)))
+        object.__setattr__(self, "T_flange_tool", frozen_array(self.T_flange_tool, (4, 4)))
         object.__setattr__(self, "poses", types.MappingProxyType(dict(self.poses)))
         if self.sequence is not None:
             object.__setattr__(self, "sequence", tuple(self.sequence))
