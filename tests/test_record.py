@@ -390,3 +390,21 @@ def test_write_time_for_4000_samples(tmp_path: Path) -> None:
     t2 = time.perf_counter()
     print(f"\nwrite 4000 samples: plan {1e3 * (t1 - t0):.0f} ms, run {1e3 * (t2 - t1):.0f} ms")
     assert read(tmp_path / "run.rrd", "/plot/tool_error_mm").num_rows == 4000
+
+
+def test_demo_plan_recording_has_every_planned_sample(tmp_path: Path) -> None:
+    """The real demo, end to end: the recording `ur5traj plan` writes holds each joint's q at
+    every planned sample, at the planned times, with the planned values."""
+    from ur5traj.plan import build_plan
+    from ur5traj.task import load_task
+
+    root = Path(__file__).resolve().parent.parent
+    plan = build_plan(load_task(root / "tasks" / "place_and_mark.yaml"))
+    path = tmp_path / "plan.rrd"
+    record.write_plan_recording(path, plan, table_z_m=0.0)
+    tr = plan.trajectory
+    for j, name in enumerate(plan.robot.joint_names):
+        table = read(path, f"/plot/q_deg/{name}")
+        assert table.num_rows == len(tr)
+        np.testing.assert_allclose(times_s(table), tr.t_s, atol=1e-9)
+        np.testing.assert_allclose(scalars(table), np.degrees(tr.q_rad[:, j]), atol=1e-9)
