@@ -1,7 +1,15 @@
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from ur5traj.robot import UR5, DHTable
+
+# Tests name the example tasks relative to the repository (tasks/...): run from its root
+# whatever directory pytest was started in.
+ROOT = Path(__file__).resolve().parent.parent
+os.chdir(ROOT)
 
 
 @pytest.fixture
