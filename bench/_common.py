@@ -128,6 +128,8 @@ _UNITS = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
 def fmt_time(seconds: float, unit: str) -> str:
     if seconds is None or not math.isfinite(seconds):
         return "-"
+    if unit == "auto":
+        unit = "s" if seconds >= 1.0 else "ms" if seconds >= 1e-3 else "us"
     v = seconds / _UNITS[unit]
     digits = 2 if v < 10 else 1 if v < 1000 else 0
     return f"{v:.{digits}f} {unit}"

@@ -132,7 +132,8 @@ def bench_build(task, table: Table):  # type: ignore[no-untyped-def]
             totals.append(time.perf_counter() - t0)
         for k, v in acc.items():
             stages[k].append(v)
-    solver = [a + b for a, b in zip(stages["ruckig calculate"], stages["toppra compute_trajectory"])]
+    solver = [a + b for a, b in zip(stages["ruckig calculate"],
+                                    stages["toppra compute_trajectory"])]
     med = median(times)
     table.add(Row(f"build_plan, demo (median of {N_BUILD})", fmt_time(med, "ms"),
                   f"<= {fmt_time(TARGET_BUILD_S, 'ms')}", "ruckig+toppra solves in it",
@@ -164,9 +165,9 @@ def bench_processes(task, table: Table) -> None:  # type: ignore[no-untyped-def]
         run_process(cmd)  # warm the file cache
         proc = [run_process(cmd) for _ in range(N_PLAN_PROC)]
     med = median(proc)
-    table.add(Row(f"`ur5traj plan` demo process (median of {N_PLAN_PROC})", fmt_time(med, "s"),
-                  f"<= {fmt_time(TARGET_PLAN_PROC_S, 's')}", "same work in this process",
-                  fmt_time(median(warm), "s"), fmt_ratio(med / median(warm)),
+    table.add(Row(f"`ur5traj plan` demo process (median of {N_PLAN_PROC})", fmt_time(med, "auto"),
+                  f"<= {fmt_time(TARGET_PLAN_PROC_S, 'auto')}", "same work in this process",
+                  fmt_time(median(warm), "auto"), fmt_ratio(med / median(warm)),
                   med <= TARGET_PLAN_PROC_S))
 
     help_cmd = [*exe, "--help"]
@@ -178,9 +179,9 @@ def bench_processes(task, table: Table) -> None:  # type: ignore[no-untyped-def]
         h.append(run_process(help_cmd))
         b.append(run_process(bare_cmd))
     med = median(h)
-    table.add(Row(f"`ur5traj --help` process (median of {N_HELP})", fmt_time(med, "s"),
-                  f"<= {fmt_time(TARGET_HELP_S, 's')}", "python -c pass",
-                  fmt_time(median(b), "s"), fmt_ratio(median([x / y for x, y in zip(h, b)])),
+    table.add(Row(f"`ur5traj --help` process (median of {N_HELP})", fmt_time(med, "auto"),
+                  f"<= {fmt_time(TARGET_HELP_S, 'auto')}", "python -c pass",
+                  fmt_time(median(b), "auto"), fmt_ratio(median([x / y for x, y in zip(h, b)])),
                   med <= TARGET_HELP_S))
 
     # where a process's time goes: the import of each heavy dependency, as its own process
@@ -188,8 +189,9 @@ def bench_processes(task, table: Table) -> None:  # type: ignore[no-untyped-def]
     for mod in ("numpy", "ur5traj.cli", "ruckig", "toppra", "rerun", "mujoco", "matplotlib.pyplot"):
         c = [sys.executable, "-c", f"import {mod}"]
         ts = [run_process(c) for _ in range(N_IMPORT)]
-        parts.append(f"{mod} {fmt_time(median(ts) - median(b), 's')}")
-    table.note("import cost over `python -c pass` (median of 3 processes each): " + ", ".join(parts))
+        parts.append(f"{mod} {fmt_time(max(0.0, median(ts) - median(b)), 'auto')}")
+    table.note(f"import cost over `python -c pass` (median of {N_IMPORT} processes each): "
+               + ", ".join(parts))
 
 
 def bench_cycle(p, table: Table) -> None:  # type: ignore[no-untyped-def]
@@ -217,7 +219,7 @@ def bench_cycle(p, table: Table) -> None:  # type: ignore[no-untyped-def]
     ptp_ruckig = sum(r[3] for r in ptp)
     ratio = total_planned / total_bound
     table.add(Row("cycle time / sum of lower bounds", f"{ratio:.3f}",
-                  f"<= {TARGET_CYCLE_RATIO:.2f}", "ruckig duration (ptp only)",
+                  f"<= {TARGET_CYCLE_RATIO:.2f}", "ruckig time / bound, ptp",
                   f"{ptp_ruckig / sum(r[2] for r in ptp):.3f}",
                   fmt_ratio(ptp_planned / ptp_ruckig), ratio <= TARGET_CYCLE_RATIO))
     table.add(Row("planned cycle time", f"{total_planned:.3f} s", "-", "sum of lower bounds",
@@ -225,7 +227,8 @@ def bench_cycle(p, table: Table) -> None:  # type: ignore[no-untyped-def]
     w = max(len(r[0].name) for r in rows)
     lines = [f"per segment (bound: max over joints of the v/a-limited time for ptp; for lin the "
              f"v = {v_tool:g} m/s, a = {TOOL_ACCEL_M_S2:g} m/s^2 time along the line):",
-             f"  {'segment':{w}}  kind  planned s  bound s  ruckig s  planned/bound  planned/ruckig"]
+             f"  {'segment':{w}}  kind  planned s  bound s  ruckig s  planned/bound  "
+             "planned/ruckig"]
     for s, planned, bound, peer in rows:
         rk = f"{peer:8.3f}" if math.isfinite(peer) else f"{'-':>8}"
         pr = f"{planned / peer:14.3f}" if math.isfinite(peer) else f"{'-':>14}"

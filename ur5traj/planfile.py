@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
+from ur5traj.atomicfile import write_bytes_atomic
 from ur5traj.errors import PlanFileError, Ur5TrajError
 from ur5traj.plan import NamedPose, Plan, Segment, Trajectory
 from ur5traj.robot import DHTable, JointLimits, RobotModel, builtin_robot
@@ -97,21 +97,7 @@ def save_plan(plan: Plan, path: str | os.PathLike[str]) -> None:
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".tmp-")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file is a normal file
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    write_bytes_atomic(path, text.encode("utf-8"))
 
 
 def _arr(d: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import secrets
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -46,6 +45,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
+from ur5traj.atomicfile import atomic_path
 from ur5traj.kinematics import dh_transforms
 from ur5traj.plan import Plan
 from ur5traj.robot import RobotModel
@@ -147,10 +147,7 @@ def _atomic_recording(
     recording_id: str | None,
     blueprint: rrb.Blueprint,
 ) -> Iterator[rr.RecordingStream]:
-    final = os.fspath(path)
-    tmp = f"{final}.tmp-{secrets.token_hex(4)}"
-    done = False
-    try:
+    with atomic_path(path) as tmp:
         rec = rr.RecordingStream(application_id, recording_id=recording_id)
         try:
             rec.save(tmp, default_blueprint=blueprint)
@@ -161,12 +158,6 @@ def _atomic_recording(
                 rec.flush()
             finally:
                 rec.disconnect()
-        os.replace(tmp, final)
-        done = True
-    finally:
-        if not done:
-            with contextlib.suppress(FileNotFoundError):
-                os.remove(tmp)
 
 
 # --------------------------------------------------------------------------------------------

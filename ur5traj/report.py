@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import IO, Any
@@ -31,6 +30,7 @@ from numpy.typing import NDArray
 
 from ur5traj.plan import Plan, Segment
 from ur5traj.runlog import RunLog
+from ur5traj.atomicfile import atomic_path
 from ur5traj.se3 import pose_error
 
 F64 = NDArray[np.float64]
@@ -425,23 +425,9 @@ def format_table(summary: Summary) -> str:
 
 
 def _atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> None:
-    """Call ``write`` on a temp file next to ``path``, then rename it onto ``path``; on any
-    failure remove the temp file (an existing ``path`` is never touched)."""
-    final = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(final))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(final)}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        try:
-            os.remove(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    """Run ``write(f)`` on a temp file that replaces ``path`` only once complete."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        write(f)
 
 
 def write_summary_json(path: str | os.PathLike[str], summary: Summary) -> None:

@@ -140,6 +140,7 @@ def simulate(
     """Run the plan in closed loop. Returns the RunLog (also for a stopped or interrupted run)."""
     from ur5traj.plant import Plant
 
+    wall0 = time.perf_counter()
     robot = plan.robot
     dt = plan.trajectory.dt_s
     n_sub = _validate(controller, mode, faults, physics_dt_s, dt)
@@ -189,7 +190,6 @@ def simulate(
     push_dir = np.asarray(faults.push_direction, dtype=np.float64)
     push_dir = push_dir / np.linalg.norm(push_dir)
     last_seg = -1
-    wall0 = time.perf_counter()
 
     # regulate-mode state
     leg = 0

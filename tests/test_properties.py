@@ -1,0 +1,373 @@
+"""Property tests (hypothesis) at the edges where numerics break first.
+
+(a) Closed-form IK round trip at the three UR singularities: wrist (q5 ~ 0), elbow (q3 ~ 0, the
+    arm stretched) and shoulder (the wrist centre in the plane of the base axis and the joint 2
+    axis). The check is FK, independent of the IK: every branch the IK returns must reproduce
+    the pose, and at least one must exist (the pose was made by FK from a real configuration).
+(b) SO(3)/SE(3) exp and log as inverses within 1e-9 rad of angle 0 and of angle pi, with the
+    rotations built here from Rodrigues' formula written out (not through se3).
+(c) Plans for random start/target pairs on the table: a plan either respects its own limits
+    sample by sample and ends every segment at rest on its waypoint, or fails with a typed
+    Ur5TrajError (never another exception).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import Phase, assume, event, example, given, note, settings
+from hypothesis import strategies as st
+
+from ur5traj import ik, se3
+from ur5traj.errors import Ur5TrajError
+from ur5traj.kinematics import fk, fk_frames
+from ur5traj.plan import build_plan
+from ur5traj.robot import UR5
+from ur5traj.task import parse_task
+
+# The demo's tool: a 0.10 m marker along the flange z axis (tasks/place_and_mark.yaml).
+PEN = UR5.with_tool(se3.make_T(np.eye(3), [0.0, 0.0, 0.10]))
+A2, A3 = float(UR5.dh.a_m[1]), float(UR5.dh.a_m[2])
+D4, D5 = float(UR5.dh.d_m[3]), float(UR5.dh.d_m[4])
+
+POSE_TOL = 1e-8  # every entry of the 4x4 (m for the position column)
+NEAR_SINGULAR = 1e-6  # rad: "near" a singular joint value
+SHOULDER_TOL_M = 1e-3  # wrist centre within 1 mm of the shoulder-singular plane
+
+angle = st.floats(-math.pi, math.pi, allow_nan=False)
+# Values within 1e-6 of 0: hypothesis' floats favour 0, subnormals and the bounds; the
+# log-uniform branch covers every decade in between (the interesting ones are 1e-9 .. 1e-6,
+# around ik.WRIST_SINGULAR_SIN).
+tiny = st.one_of(
+    st.floats(-NEAR_SINGULAR, NEAR_SINGULAR, allow_nan=False),
+    st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-16.0, -6.0)).map(lambda t: t[0] * 10.0 ** t[1]),
+)
+
+
+def _roundtrip(q: np.ndarray) -> tuple[int, float]:
+    """(number of branches, worst pose error over them) of solve_analytic(fk(q))."""
+    T = fk(PEN, q)
+    S = ik.solve_analytic(PEN, T)
+    assert S.shape == (8, 6)
+    finite = np.all(np.isfinite(S), axis=-1)
+    # a branch is all NaN or all finite, never half
+    assert np.array_equal(finite, np.any(np.isfinite(S), axis=-1))
+    if not finite.any():
+        return 0, math.inf
+    err = np.max(np.abs(fk(PEN, S[finite]) - T), axis=(-1, -2))
+    return int(finite.sum()), float(err.max())
+
+
+def _assert_roundtrip(q: np.ndarray) -> None:
+    n, err = _roundtrip(q)
+    note(f"q = {q.tolist()!r}: {n} branches, worst pose error {err:.3g}")
+    assert n >= 1, f"no IK branch for a pose made by FK from q = {q.tolist()!r}"
+    assert err <= POSE_TOL, f"a branch misses the pose by {err:.3g} for q = {q.tolist()!r}"
+
+
+def _shoulder_q2(q3: float, q4: float, rho_m: float) -> float:
+    """q2 that puts the wrist centre (DH frame 5 origin) ``rho_m`` from the shoulder-singular
+    plane, to first order. In the arm plane the wrist centre sits at the radial distance
+    rho = a2 c2 + a3 c23 + d5 s234 = alpha c2 + beta s2 from the base axis (its distance from the
+    base axis itself is sqrt(d4^2 + rho^2) >= d4: the shoulder offset d4 keeps it off the axis),
+    with alpha = a2 + a3 c3 + d5 s34 and beta = -a3 s3 + d5 c34. rho = 0 is the shoulder
+    singularity, where the two shoulder branches of q1 merge."""
+    alpha = A2 + A3 * math.cos(q3) + D5 * math.sin(q3 + q4)
+    beta = -A3 * math.sin(q3) + D5 * math.cos(q3 + q4)
+    grad = math.hypot(alpha, beta)
+    q2 = math.atan2(alpha, -beta)  # alpha cos q2 + beta sin q2 = 0
+    return q2 + rho_m / grad if grad > 0.0 else q2
+
+
+def _wrist_centre_rho(q: np.ndarray) -> float:
+    """Distance (m) of the wrist centre from the shoulder-singular plane, from FK: the vertical
+    plane through the base axis containing the (horizontal) joint 2 axis z1."""
+    F = fk_frames(PEN, q)
+    p5, z1 = F[5, :3, 3], F[1, :3, 2]
+    n = np.array([-z1[1], z1[0]]) / math.hypot(z1[0], z1[1])  # horizontal normal to z1
+    return float(p5[:2] @ n)
+
+
+# ----------------------------------------------------------------------------- (a) IK
+
+# Product bug (see the strict xfail below): with the arm stretched (|q3| up to ~3e-4 rad) AND the
+# wrist nearly, but not exactly, singular (WRIST_SINGULAR_SIN = 1e-9 <= |sin q5| <~ 2e-6),
+# solve_analytic can return no branch at all. The two single-singularity properties stay off
+# that band (each is exercised fully otherwise, q3 = 0 and q5 = 0 exactly included) so they
+# keep guarding everything else; the band has its own property, expected to fail.
+WRIST_BAND = (ik.WRIST_SINGULAR_SIN, 1e-5)  # |sin q5| in here + arm stretched: the bug
+STRETCH_BAND = 1e-3  # |sin q3| below this counts as stretched (bug seen up to 3.3e-4)
+
+
+def _off_wrist_band(x: float) -> bool:
+    return not (WRIST_BAND[0] <= abs(math.sin(x)) < WRIST_BAND[1])
+
+
+def _not_stretched(x: float) -> bool:
+    return abs(math.sin(x)) >= STRETCH_BAND or abs(x) > 3.0  # the folded arm (q3 ~ pi) is fine
+
+
+@settings(max_examples=300, deadline=None)
+@given(angle, angle, angle.filter(_not_stretched), angle, tiny, angle)
+def test_ik_roundtrip_near_wrist_singularity(q1, q2, q3, q4, q5, q6):
+    _assert_roundtrip(np.array([q1, q2, q3, q4, q5, q6]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(angle, angle, tiny, angle, angle.filter(_off_wrist_band), angle)
+def test_ik_roundtrip_arm_stretched(q1, q2, q3, q4, q5, q6):
+    """q5 anywhere but the bug band: q5 = 0 exactly (both singularities, the q6 repair path)
+    is among the cases hypothesis tries first."""
+    _assert_roundtrip(np.array([q1, q2, q3, q4, q5, q6]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    angle,
+    angle,
+    angle,
+    angle.filter(_off_wrist_band),
+    angle,
+    st.one_of(st.just(0.0), st.floats(-SHOULDER_TOL_M, SHOULDER_TOL_M), tiny.map(lambda x: x * 1e3)),
+)
+def test_ik_roundtrip_near_shoulder_singularity(q1, q3, q4, q5, q6, rho_m):
+    """q3 is free here (the stretched arm is one of the shoulder-singular postures too); only
+    the wrist band of the known bug is left out."""
+    q = np.array([q1, _shoulder_q2(q3, q4, 0.99 * rho_m), q3, q4, q5, q6])
+    rho = _wrist_centre_rho(q)
+    assume(abs(rho) < SHOULDER_TOL_M)  # the construction is first order; FK has the last word
+    assume(_not_stretched(q3) or _off_wrist_band(q5))
+    event("rho < 1 um" if abs(rho) < 1e-6 else "1 um <= rho < 1 mm")
+    _assert_roundtrip(q)
+
+
+def test_shoulder_construction_really_is_singular():
+    """The construction above is what it claims: FK puts the wrist centre on the plane (to
+    rounding), its distance from the base axis is then d4, and the base-frame Jacobian is
+    singular there; 1 mm off the plane it is not."""
+    from ur5traj.kinematics import jacobian_base
+
+    for q3, q4 in [(0.7, -1.1), (-1.9, 0.4), (2.5, 2.0)]:
+        q = np.array([0.3, _shoulder_q2(q3, q4, 0.0), q3, q4, 0.8, -0.2])
+        assert abs(_wrist_centre_rho(q)) < 1e-12
+        p5 = fk_frames(PEN, q)[5, :3, 3]
+        assert math.isclose(math.hypot(p5[0], p5[1]), D4, rel_tol=1e-12)
+        s = np.linalg.svd(jacobian_base(PEN, q), compute_uv=False)
+        assert s[-1] / s[0] < 1e-12
+        q_off = q.copy()
+        q_off[1] = _shoulder_q2(q3, q4, 1e-3)
+        assert abs(abs(_wrist_centre_rho(q_off)) - 1e-3) < 1e-6
+        s = np.linalg.svd(jacobian_base(PEN, q_off), compute_uv=False)
+        assert s[-1] / s[0] > 1e-4
+
+
+wrist_band = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-8.999, -6.0)).map(
+    lambda t: t[0] * 10.0 ** t[1]
+)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "product bug in ik.solve_analytic: no branch at all for poses with the arm stretched "
+        "(q3 ~ 0) and the wrist nearly singular (1e-9 <= |sin q5| <~ 2e-6), e.g. "
+        "q = [0, 0, 0, -1.9375, 1e-7, 0]. q6 = atan2 of two ~sin(q5)-sized numbers carries "
+        "~1e-16/|sin q5| rad of rounding, which moves the planar reach by ~d5 times that, "
+        "beyond the 1e-10 acos tolerance on c3 at full stretch; the q6 repair only runs for "
+        "|sin q5| < WRIST_SINGULAR_SIN"
+    ),
+)
+@settings(max_examples=200, deadline=None, phases=(Phase.explicit, Phase.generate))
+@example(0.0, 0.0, 0.0, -1.9375, 1e-7, 0.0, False)  # the minimal case hypothesis found
+@given(angle, angle, tiny, angle, wrist_band, angle, st.booleans())
+def test_ik_roundtrip_arm_stretched_and_wrist_nearly_singular(q1, q2, q3, q4, q5, q6, shoulder):
+    """Two singularities at once (optionally all three): the closed form must still find the
+    pose, as it does at q5 = 0 exactly."""
+    if shoulder:
+        q2 = _shoulder_q2(q3, q4, 0.0)
+    _assert_roundtrip(np.array([q1, q2, q3, q4, q5, q6]))
+
+
+# ----------------------------------------------------------------------------- (b) se3
+
+NEAR = 1e-9  # rad
+
+
+def _rodrigues(axis: np.ndarray, cos_t: float, sin_t: float) -> np.ndarray:
+    """R = cos t I + sin t [a]x + (1 - cos t) a a^T, written out (independent of se3)."""
+    ax, ay, az = axis
+    K = np.array([[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]])
+    return cos_t * np.eye(3) + sin_t * K + (1.0 - cos_t) * np.outer(axis, axis)
+
+
+unit_axis = (
+    st.tuples(*[st.floats(-1.0, 1.0)] * 3)
+    .map(np.array)
+    .filter(lambda v: np.linalg.norm(v) > 1e-3)
+    .map(lambda v: v / np.linalg.norm(v))
+)
+offset = st.one_of(st.just(0.0), st.floats(0.0, NEAR), st.floats(-16.0, -9.0).map(lambda e: 10.0**e))
+translation = st.tuples(*[st.floats(-2.0, 2.0)] * 3).map(np.array)
+
+
+def _near_zero(axis: np.ndarray, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """(R, w) for the rotation by angle d (<= 1e-9) about axis."""
+    return _rodrigues(axis, math.cos(d), math.sin(d)), d * axis
+
+
+def _near_pi(axis: np.ndarray, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """(R, w) for the rotation by angle pi - d about axis, cos/sin from d (exact near pi)."""
+    return _rodrigues(axis, -math.cos(d), math.sin(d)), (math.pi - d) * axis
+
+
+@settings(max_examples=300, deadline=None)
+@given(unit_axis, offset)
+def test_so3_exp_log_inverse_near_zero(axis, d):
+    R, w = _near_zero(axis, d)
+    assert np.max(np.abs(se3.so3_exp(se3.so3_log(R)) - R)) <= 1e-12
+    w_back = se3.so3_log(se3.so3_exp(w))
+    assert np.max(np.abs(w_back - w)) <= 1e-12
+    # relative too: an absolute 1e-12 alone cannot fail for angles under 1e-12
+    assert np.linalg.norm(w_back - w) <= 1e-12 * np.linalg.norm(w)
+    assert np.linalg.norm(se3.so3_log(R) - w) <= 1e-9 * np.linalg.norm(w) + 1e-300
+
+
+@settings(max_examples=300, deadline=None)
+@given(unit_axis, offset)
+def test_so3_exp_log_inverse_near_pi(axis, d):
+    R, w = _near_pi(axis, d)
+    assert np.max(np.abs(se3.so3_exp(se3.so3_log(R)) - R)) <= 1e-12
+    assert np.max(np.abs(se3.so3_exp(w) - R)) <= 1e-12  # exp agrees with Rodrigues
+    w_back = se3.so3_log(se3.so3_exp(w))
+    assert abs(np.linalg.norm(w_back) - (math.pi - d)) <= 1e-12
+    if d >= 1e-12:
+        # away from exactly pi the axis sign is determined (sin(angle) >> rounding)
+        assert np.max(np.abs(w_back - w)) <= 1e-12
+    else:
+        # at pi (to rounding) w and -w are the same rotation: either is right
+        assert min(np.max(np.abs(w_back - w)), np.max(np.abs(w_back + w))) <= 1e-12
+
+
+@settings(max_examples=300, deadline=None)
+@given(unit_axis, offset, translation, st.booleans())
+def test_se3_exp_log_inverse_near_zero_and_pi(axis, d, p, at_pi):
+    R, w = (_near_pi if at_pi else _near_zero)(axis, d)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    assert np.max(np.abs(se3.se3_exp(se3.se3_log(T)) - T)) <= 1e-12
+    xi = np.concatenate([p, w])
+    xi_back = se3.se3_log(se3.se3_exp(xi))
+    if not at_pi or d >= 1e-12:
+        assert np.max(np.abs(xi_back - xi)) <= 1e-12
+    else:
+        # exactly at pi the rotation part may come back as -w; the twist then differs but
+        # must still be a log of the same transform
+        assert np.max(np.abs(se3.se3_exp(xi_back) - se3.se3_exp(xi))) <= 1e-12
+
+
+# ----------------------------------------------------------------------------- (c) plans
+
+TASK_YAML = """\
+name: property
+robot: ur5
+tool: {{xyz_m: [0.0, 0.0, 0.10]}}
+table_z_m: 0.0
+poses:
+  home: {{joints_deg: [0, -90, 90, -90, -90, 0]}}
+  start: {{xyz_m: [{sx!r}, {sy!r}, 0.0], rpy_deg: [180, 0, {syaw!r}]}}
+  target: {{xyz_m: [{tx!r}, {ty!r}, 0.0], rpy_deg: [180, 0, {tyaw!r}]}}
+hover_m: 0.10
+gesture: {{toward: start, fraction: 0.3}}
+limits: {{speed_scale: {scale!r}, tool_speed_m_s: 0.25}}
+control_rate_hz: 125
+"""
+
+table_x = st.floats(-0.75, -0.45)
+table_y = st.floats(-0.35, 0.35)
+yaw_deg = st.floats(90.0 - 15.0, 90.0 + 15.0)
+LIMIT_SLACK = 1 + 1e-6
+
+
+@settings(max_examples=150, deadline=None)
+@given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
+def test_random_place_and_mark_plans_respect_limits_or_fail_typed(sx, sy, syaw, tx, ty, tyaw, scale):
+    text = TASK_YAML.format(sx=sx, sy=sy, syaw=syaw, tx=tx, ty=ty, tyaw=tyaw, scale=scale)
+    try:
+        plan = build_plan(parse_task(text))
+    except Ur5TrajError as e:  # anything else propagates and fails the test
+        event(f"refused: {type(e).__name__}")
+        note(str(e))
+        return
+    event("planned")
+    tr, lim = plan.trajectory, plan.limits
+    n = len(tr)
+    assert tr.q_rad.shape == tr.qd_rad_s.shape == tr.qdd_rad_s2.shape == (n, 6)
+    assert np.all(np.isfinite(tr.q_rad)) and np.all(np.isfinite(tr.qd_rad_s))
+    assert np.all(np.isfinite(tr.qdd_rad_s2))
+    assert np.allclose(np.diff(tr.t_s), tr.dt_s, rtol=0, atol=1e-9)
+    # the plan's own (speed-scaled) limits, every sample
+    v = np.max(np.abs(tr.qd_rad_s) / lim.velocity_rad_s)
+    a = np.max(np.abs(tr.qdd_rad_s2) / lim.acceleration_rad_s2)
+    assert v <= LIMIT_SLACK, f"velocity at {v:.9f} x its limit"
+    assert a <= LIMIT_SLACK, f"acceleration at {a:.9f} x its limit"
+    lo, hi = lim.position_rad[:, 0], lim.position_rad[:, 1]
+    assert np.all((tr.q_rad >= lo - 1e-9) & (tr.q_rad <= hi + 1e-9))
+    # no jump: one period moves no joint further than its speed limit allows
+    assert np.all(np.abs(np.diff(tr.q_rad, axis=0)) <= lim.velocity_rad_s * tr.dt_s * LIMIT_SLACK)
+    prev_end = 0
+    for s in plan.segments:
+        assert s.i_start == prev_end and s.i_end >= s.i_start
+        prev_end = s.i_end
+        if s.kind == "ptp":
+            jerk = np.diff(tr.qdd_rad_s2[s.i_start : s.i_end + 1], axis=0) / tr.dt_s
+            j = np.max(np.abs(jerk) / lim.jerk_rad_s3) if jerk.size else 0.0
+            assert j <= LIMIT_SLACK, f"{s.name}: jerk at {j:.9f} x its limit"
+        # every segment starts and ends at rest, the end on its waypoint
+        assert np.all(tr.qd_rad_s[s.i_start] == 0.0), s.name
+        assert np.all(tr.qd_rad_s[s.i_end] == 0.0), s.name
+        goal = plan.poses[s.to_pose]
+        dp, da = se3.pose_error(fk(plan.robot, tr.q_rad[s.i_end]), goal.T_base_tool)
+        assert dp <= 1e-6 and da <= 1e-6, f"{s.name}: {dp:.3g} m / {da:.3g} rad off {s.to_pose}"
+    assert prev_end == n - 1
+    # the waypoints are where the task put them: start and target on the table, pen down
+    for name, (x, y, yaw) in {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)}.items():
+        T_goal = se3.make_T(se3.rpy_to_R(np.radians([180.0, 0.0, yaw])), [x, y, 0.0])
+        dp, da = se3.pose_error(fk(plan.robot, plan.poses[name].q_rad), T_goal)
+        assert dp <= 1e-9 and da <= 1e-9, name
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "product bug in plan.build_plan / lin.plan_lin: a lin move follows the branch of the "
+        "pose it leaves and never checks where it arrives; when the IK filter rejected that "
+        "branch for the arrival pose (joint 4 beyond +-135 deg, 'the wrist would hit the upper "
+        "arm') and chose another, the plan still ends the line there: the trajectory breaks the "
+        "joint 4 rule and plan.poses[name].q_rad is not the configuration the arm reaches. "
+        "E.g. start = target = (-0.5, 0, 0) m, rpy (180, 0, 75) deg: start_hover->start ends "
+        "on branch 2 with q4 = -141.2 deg, plan.poses['start'] says branch 5"
+    ),
+)
+@settings(max_examples=60, deadline=None, phases=(Phase.explicit, Phase.generate))
+@example(-0.5, 0.0, 75.0, -0.5, 0.0, 75.0, 1.0)  # the case hypothesis found first
+@given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
+def test_random_plans_visit_the_chosen_configurations(sx, sy, syaw, tx, ty, tyaw, scale):
+    """What the IK chose for a pose is where the plan takes the arm, and no sample leaves the
+    branch filter's joint 4 range (ik.choose's q4_limit_rad, 135 deg)."""
+    text = TASK_YAML.format(sx=sx, sy=sy, syaw=syaw, tx=tx, ty=ty, tyaw=tyaw, scale=scale)
+    try:
+        plan = build_plan(parse_task(text))
+    except Ur5TrajError:
+        return
+    tr = plan.trajectory
+    for s in plan.segments:
+        goal = plan.poses[s.to_pose]
+        assert np.allclose(tr.q_rad[s.i_end], goal.q_rad, rtol=0, atol=1e-9), (
+            f"{s.name} ends at q4 = {math.degrees(se3.wrap_angle(tr.q_rad[s.i_end, 3])):.1f} deg "
+            f"(segment branch {s.branch}), but {s.to_pose} was resolved to branch {goal.branch} "
+            f"at q4 = {math.degrees(se3.wrap_angle(goal.q_rad[3])):.1f} deg"
+        )
+    q4 = np.abs(se3.wrap_angle(tr.q_rad[:, 3]))
+    assert np.max(q4) <= math.radians(135.0) + 1e-9, f"|q4| up to {math.degrees(q4.max()):.1f} deg"
