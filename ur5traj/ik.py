@@ -75,25 +75,6 @@ def nominal_family_model(robot: RobotModel) -> RobotModel:
     return robot.with_dh(DHTable(a, d, _UR_ALPHA.copy(), dh.theta_offset_rad.copy()))
 
 
-def _dh(theta: F64, a: float, d: float, alpha: float) -> F64:
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    A = np.zeros(theta.shape + (4, 4))
-    A[..., 0, 0] = ct
-    A[..., 0, 1] = -st * ca
-    A[..., 0, 2] = st * sa
-    A[..., 0, 3] = a * ct
-    A[..., 1, 0] = st
-    A[..., 1, 1] = ct * ca
-    A[..., 1, 2] = -ct * sa
-    A[..., 1, 3] = a * st
-    A[..., 2, 1] = sa
-    A[..., 2, 2] = ca
-    A[..., 2, 3] = d
-    A[..., 3, 3] = 1.0
-    return A
-
-
 def _acos_pm(x: F64, tol: float = _ACOS_TOL) -> tuple[F64, F64]:
     """(acos(x) with a trailing axis [+, -], validity mask) for x (...,)."""
     ok = np.abs(x) <= 1.0 + tol
@@ -131,7 +112,6 @@ def solve_analytic(
             return one
     a, d = robot.dh.a_m, robot.dh.d_m
     a2, a3, d1, d4, d5, d6 = a[1], a[2], d[0], d[3], d[4], d[5]
-    alpha = robot.dh.alpha_rad
     R = T06[..., :3, :3]
     p06 = T06[..., :3, 3]
 
@@ -147,7 +127,6 @@ def solve_analytic(
     # q5 and q6 from the flange axes seen in frame 1: cos q5 is the z1 component of the flange
     # z axis; sin q5 (cos q6, sin q6) is read from the base x and y axes seen in the flange
     # frame. atan2 keeps q5 exact near 0 where acos would lose half the digits.
-    s1e, c1e = s1[..., :, None], c1[..., :, None]
     c5 = R[..., None, 0, 2] * s1 - R[..., None, 1, 2] * c1  # (..., 2)
     x6 = R[..., None, 0, 0] * s1 - R[..., None, 1, 0] * c1  # sin q5 cos q6
     y6 = -R[..., None, 0, 1] * s1 + R[..., None, 1, 1] * c1  # sin q5 sin q6
@@ -161,23 +140,36 @@ def solve_analytic(
         q6_singular_rad + robot.dh.theta_offset_rad[5],
         np.arctan2(sg * y6[..., None], sg * x6[..., None]),
     )
-    del s1e, c1e
 
-    # Planar 3-link problem in frame 1 for q2, q3, q4.
+    # Planar 3-link problem in frame 1 for q2, q3, q4, in closed form (no 4x4 products): the
+    # frame 4 origin is p05 + d5 y5 and its x axis c5 x5 - s5 z5, with y5 = s6 x6 + c6 y6 and
+    # x5 = c6 x6 - s6 y6 (x6, y6, z6 the columns of R06).
+    s1e, c1e = s1[..., :, None], c1[..., :, None]  # (..., 2, 1)
+    col = [[R[..., i, j][..., None, None] for j in range(3)] for i in range(3)]  # r_ij (..., 1, 1)
+    wxe, wye, wze = (p05[..., i][..., None, None] for i in range(3))
+    s5, cc5 = np.sin(th5), np.cos(th5)
+
     def planar(th6: F64) -> tuple[F64, F64, F64, NDArray[np.bool_]]:
-        A1 = _dh(np.broadcast_to(th1[..., :, None], th5.shape), a[0], d1, alpha[0])
-        A5 = _dh(th5, a[4], d5, alpha[4])
-        A6 = _dh(th6, a[5], d6, alpha[5])
-        T14 = se3.inv_T(A1) @ T06[..., None, None, :, :] @ se3.inv_T(A5 @ A6)  # (..., 2, 2, 4, 4)
-        px, py = T14[..., 0, 3], T14[..., 1, 3]
+        s6, c6 = np.sin(th6), np.cos(th6)
+        vx = wxe + d5 * (s6 * col[0][0] + c6 * col[0][1])
+        vy = wye + d5 * (s6 * col[1][0] + c6 * col[1][1])
+        py = wze + d5 * (s6 * col[2][0] + c6 * col[2][1]) - d1
+        px = c1e * vx + s1e * vy
         c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
         th3, ok3 = _acos_pm(c3, reach_tolerance)  # (..., 2, 2, 2)
         th2 = np.arctan2(py, px)[..., None] - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))
-        A2 = _dh(th2, a2, d[1], alpha[1])
-        A3 = _dh(th3, a3, d[2], alpha[2])
-        T34 = se3.inv_T(A2 @ A3) @ T14[..., None, :, :]
-        th4 = np.arctan2(T34[..., 1, 0], T34[..., 0, 0])
+        x4 = [cc5 * (c6 * col[i][0] - s6 * col[i][1]) - s5 * col[i][2] for i in range(3)]
+        phi234 = np.arctan2(x4[2], c1e * x4[0] + s1e * x4[1])
+        th4 = phi234[..., None] - th2 - th3
         return th2, th3, th4, ok3
+
+    def reach2(t6: F64) -> F64:
+        s6, c6 = np.sin(t6), np.cos(t6)
+        vx = wxe + d5 * (s6 * col[0][0] + c6 * col[0][1])
+        vy = wye + d5 * (s6 * col[1][0] + c6 * col[1][1])
+        py = wze + d5 * (s6 * col[2][0] + c6 * col[2][1]) - d1
+        px = c1e * vx + s1e * vy
+        return px * px + py * py
 
     th2, th3, th4, ok3 = planar(th6)
     # At the wrist singularity the axes of joints 2, 3, 4 and 6 are parallel but offset by d5:
@@ -187,14 +179,6 @@ def solve_analytic(
     # the requested q6 as the interval allows.
     need = singular & ~ok3[..., 0]
     if np.any(need):
-
-        def reach2(t6: F64) -> F64:
-            A1 = _dh(np.broadcast_to(th1[..., :, None], th5.shape), a[0], d1, alpha[0])
-            T14 = se3.inv_T(A1) @ T06[..., None, None, :, :] @ se3.inv_T(
-                _dh(th5, a[4], d5, alpha[4]) @ _dh(t6, a[5], d6, alpha[5])
-            )
-            return T14[..., 0, 3] ** 2 + T14[..., 1, 3] ** 2
-
         f0, f1, f2 = (reach2(np.full(th5.shape, v)) for v in (0.0, np.pi / 2, np.pi))
         A, B, C = 0.5 * (f0 + f2), 0.5 * (f0 - f2), f1 - 0.5 * (f0 + f2)
         h = np.hypot(B, C)
