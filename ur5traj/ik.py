@@ -392,6 +392,7 @@ def _dls(
     k = 1e-2
     iterations = 0
     null_iters = 0
+    history: list[float] = []
     for iterations in range(1, max_iterations + 1):
         ep = float(np.linalg.norm(e[:3]))
         ew = float(np.linalg.norm(e[3:])) if e.shape[0] > 3 else 0.0
@@ -423,6 +424,11 @@ def _dls(
             k = max(k * 0.3, 1e-9)
         else:
             k = min(k * 10.0, 1e6)
+        # Stalled in a local minimum (no 10% gain in 12 iterations while still far): give up
+        # early so the caller can restart from elsewhere.
+        history.append(cost)
+        if len(history) > 12 and cost > 1e-6 and cost > 0.9 * history[-13]:
+            break
     ep = float(np.linalg.norm(e[:3]))
     ew = float(np.linalg.norm(e[3:])) if e.shape[0] > 3 else 0.0
     return q, ep <= tol_m and ew <= tol_rad, iterations, ep, ew
@@ -441,8 +447,8 @@ def solve_numeric(
     tol_rad: float = 1e-10,
     max_iterations: int = 100,
     max_restarts: int = 20,
-    waypoint_step_m: float = 0.15,
-    waypoint_step_rad: float = 0.6,
+    waypoint_step_m: float = 0.3,
+    waypoint_step_rad: float = 1.0,
     max_step_rad: float = 0.5,
 ) -> IKResult:
     """Numeric IK for any DH table (calibrated robots included).
@@ -474,7 +480,7 @@ def solve_numeric(
     for i in range(1, n_way):
         T_i = _interpolate_pose(T0, T_goal, i / n_way)
         q_i, _, it, _, _ = _dls(
-            robot, T_i, q, tol_m=1e-4, tol_rad=1e-3, max_iterations=20, **kw  # type: ignore[arg-type]
+            robot, T_i, q, tol_m=1e-3, tol_rad=1e-2, max_iterations=4, **kw  # type: ignore[arg-type]
         )
         total_iters += it
         q = q_i
