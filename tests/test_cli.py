@@ -189,3 +189,14 @@ def test_help_is_fast_to_import():
             "print(sorted(m for m in ('toppra', 'rerun', 'mujoco', 'matplotlib', 'ruckig') if m in sys.modules))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "[]"
+
+
+def test_compare_runs_every_controller(plan_json):
+    r = CliRunner().invoke(main, ["compare", str(plan_json), "--no-regulate", "--json"])
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert [(x["controller"], x["mode"]) for x in data["runs"]] == [
+        ("pd", "track"), ("rate", "track"), ("gradient", "track")]
+    for x in data["runs"]:
+        assert x["completed"] and x["cycle_time_s"] == pytest.approx(data["planned_cycle_time_s"])
+        assert x["marks_touched"] == 2

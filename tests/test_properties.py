@@ -42,7 +42,9 @@ angle = st.floats(-math.pi, math.pi, allow_nan=False)
 # around ik.WRIST_SINGULAR_SIN).
 tiny = st.one_of(
     st.floats(-NEAR_SINGULAR, NEAR_SINGULAR, allow_nan=False),
-    st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-16.0, -6.0)).map(lambda t: t[0] * 10.0 ** t[1]),
+    st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-16.0, -6.0)).map(
+        lambda t: t[0] * 10.0 ** t[1]
+    ),
 )
 
 
@@ -92,12 +94,17 @@ def _wrist_centre_rho(q: np.ndarray) -> float:
 
 # ----------------------------------------------------------------------------- (a) IK
 
-# Product bug (see the strict xfail below): with the arm stretched (|q3| up to ~3e-4 rad) AND the
-# wrist nearly, but not exactly, singular (WRIST_SINGULAR_SIN = 1e-9 <= |sin q5| <~ 2e-6),
-# solve_analytic can return no branch at all. The two single-singularity properties stay off
-# that band (each is exercised fully otherwise, q3 = 0 and q5 = 0 exactly included) so they
-# keep guarding everything else; the band has its own property, expected to fail.
+# Product bug (see the strict xfail below): with the arm stretched (c3 = 1: reach |a2| + |a3|)
+# the closed form keeps a branch only while its c3 <= 1 + 1e-10, i.e. a reach error under ~2e-11
+# m. Near a second singularity the rounding upstream of c3 is amplified past that and every
+# branch is dropped: (i) the wrist nearly, but not exactly, singular (WRIST_SINGULAR_SIN = 1e-9
+# <= |sin q5| <~ 2e-6: q6 = atan2 of two ~sin q5 sized numbers), (ii) the wrist centre within
+# ~1e-9 .. 1e-5 m of the shoulder-singular plane, but not on it (q1 = phi +- acos(d4/r) with
+# d4/r ~ 1). Seen for |q3| up to 3.3e-4 rad. The single-singularity properties below stay off
+# those bands (each is exercised fully otherwise, q3 = 0 and q5 = 0 exactly included), so they
+# keep guarding everything else; the bands have their own property, expected to fail.
 WRIST_BAND = (ik.WRIST_SINGULAR_SIN, 1e-5)  # |sin q5| in here + arm stretched: the bug
+SHOULDER_BAND_M = 2e-5  # 0 < |rho| below this + arm stretched: the bug
 STRETCH_BAND = 1e-3  # |sin q3| below this counts as stretched (bug seen up to 3.3e-4)
 
 
@@ -118,9 +125,11 @@ def test_ik_roundtrip_near_wrist_singularity(q1, q2, q3, q4, q5, q6):
 @settings(max_examples=300, deadline=None)
 @given(angle, angle, tiny, angle, angle.filter(_off_wrist_band), angle)
 def test_ik_roundtrip_arm_stretched(q1, q2, q3, q4, q5, q6):
-    """q5 anywhere but the bug band: q5 = 0 exactly (both singularities, the q6 repair path)
-    is among the cases hypothesis tries first."""
-    _assert_roundtrip(np.array([q1, q2, q3, q4, q5, q6]))
+    """q5 anywhere but the wrist bug band: q5 = 0 exactly (both singularities, the q6 repair
+    path) is among the cases hypothesis tries first."""
+    q = np.array([q1, q2, q3, q4, q5, q6])
+    assume(abs(_wrist_centre_rho(q)) >= SHOULDER_BAND_M)  # off the shoulder bug band
+    _assert_roundtrip(q)
 
 
 @settings(max_examples=300, deadline=None)
@@ -128,17 +137,20 @@ def test_ik_roundtrip_arm_stretched(q1, q2, q3, q4, q5, q6):
     angle,
     angle,
     angle,
-    angle.filter(_off_wrist_band),
     angle,
-    st.one_of(st.just(0.0), st.floats(-SHOULDER_TOL_M, SHOULDER_TOL_M), tiny.map(lambda x: x * 1e3)),
+    angle,
+    st.one_of(
+        st.just(0.0), st.floats(-SHOULDER_TOL_M, SHOULDER_TOL_M), tiny.map(lambda x: x * 1e3)
+    ),
 )
 def test_ik_roundtrip_near_shoulder_singularity(q1, q3, q4, q5, q6, rho_m):
-    """q3 is free here (the stretched arm is one of the shoulder-singular postures too); only
-    the wrist band of the known bug is left out."""
+    """Wrist centre within 1 mm of the shoulder-singular plane, built by solving for q2. The
+    stretched arm is included exactly on the plane (rho = 0 to rounding, which works); off it,
+    it is the known bug (xfail below), and so is the stretched arm with q5 in the wrist band."""
     q = np.array([q1, _shoulder_q2(q3, q4, 0.99 * rho_m), q3, q4, q5, q6])
     rho = _wrist_centre_rho(q)
     assume(abs(rho) < SHOULDER_TOL_M)  # the construction is first order; FK has the last word
-    assume(_not_stretched(q3) or _off_wrist_band(q5))
+    assume(_not_stretched(q3) or (rho_m == 0.0 and _off_wrist_band(q5)))
     event("rho < 1 um" if abs(rho) < 1e-6 else "1 um <= rho < 1 mm")
     _assert_roundtrip(q)
 
@@ -166,27 +178,35 @@ def test_shoulder_construction_really_is_singular():
 wrist_band = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-8.999, -6.0)).map(
     lambda t: t[0] * 10.0 ** t[1]
 )
+shoulder_band = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-9.0, -6.0)).map(
+    lambda t: t[0] * 10.0 ** t[1]
+)
 
 
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "product bug in ik.solve_analytic: no branch at all for poses with the arm stretched "
-        "(q3 ~ 0) and the wrist nearly singular (1e-9 <= |sin q5| <~ 2e-6), e.g. "
-        "q = [0, 0, 0, -1.9375, 1e-7, 0]. q6 = atan2 of two ~sin(q5)-sized numbers carries "
-        "~1e-16/|sin q5| rad of rounding, which moves the planar reach by ~d5 times that, "
-        "beyond the 1e-10 acos tolerance on c3 at full stretch; the q6 repair only runs for "
-        "|sin q5| < WRIST_SINGULAR_SIN"
+        "product bug in ik.solve_analytic: no branch at all for some poses with the arm "
+        "stretched (q3 ~ 0) next to a second singularity, e.g. q = [0, 0, 0, -1.9375, 1e-7, 0] "
+        "(wrist: 1e-9 <= |sin q5| <~ 2e-6) or q = [0, -1.6860990755548209, 0, 0, -3, 0] (wrist "
+        "centre 1 um off the shoulder-singular plane). At full stretch a branch survives only "
+        "while c3 <= 1 + 1e-10 (~2e-11 m of reach); the ill-conditioned q6 (atan2 of ~sin q5 "
+        "sized numbers) or q1 (acos(d4/r) at d4/r ~ 1) push the rounding past it"
     ),
 )
 @settings(max_examples=200, deadline=None, phases=(Phase.explicit, Phase.generate))
-@example(0.0, 0.0, 0.0, -1.9375, 1e-7, 0.0, False)  # the minimal case hypothesis found
-@given(angle, angle, tiny, angle, wrist_band, angle, st.booleans())
-def test_ik_roundtrip_arm_stretched_and_wrist_nearly_singular(q1, q2, q3, q4, q5, q6, shoulder):
-    """Two singularities at once (optionally all three): the closed form must still find the
-    pose, as it does at q5 = 0 exactly."""
-    if shoulder:
-        q2 = _shoulder_q2(q3, q4, 0.0)
+@example(0.0, 0.0, 0.0, -1.9375, 1e-7, 0.0, 0.0, "wrist")  # minimal cases hypothesis found
+@example(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1e-6, "shoulder")
+@given(angle, angle, tiny, angle, wrist_band, angle, shoulder_band,
+       st.sampled_from(["wrist", "shoulder"]))
+def test_ik_roundtrip_arm_stretched_next_to_another_singularity(
+    q1, q2, q3, q4, q5, q6, rho_m, which
+):
+    """Two singularities at once: the closed form must still find the pose, as it does when
+    both are exact (q3 = q5 = 0, or q3 = 0 on the shoulder plane)."""
+    if which == "shoulder":
+        q2 = _shoulder_q2(q3, q4, rho_m)
+        q5 = -3.0 + q5  # the wrist well away from its own singularity (sin q5 ~ -0.14)
     _assert_roundtrip(np.array([q1, q2, q3, q4, q5, q6]))
 
 
@@ -208,7 +228,9 @@ unit_axis = (
     .filter(lambda v: np.linalg.norm(v) > 1e-3)
     .map(lambda v: v / np.linalg.norm(v))
 )
-offset = st.one_of(st.just(0.0), st.floats(0.0, NEAR), st.floats(-16.0, -9.0).map(lambda e: 10.0**e))
+offset = st.one_of(
+    st.just(0.0), st.floats(0.0, NEAR), st.floats(-16.0, -9.0).map(lambda e: 10.0**e)
+)
 translation = st.tuples(*[st.floats(-2.0, 2.0)] * 3).map(np.array)
 
 
@@ -294,17 +316,23 @@ LIMIT_SLACK = 1 + 1e-6  # as tests/test_plan.py
 LIN_ACCEL_SLACK = 1 + 1e-4
 
 
-@settings(max_examples=150, deadline=None)
-@given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
-def test_random_place_and_mark_plans_respect_limits_or_fail_typed(sx, sy, syaw, tx, ty, tyaw, scale):
+def _plan_or_refusal(sx, sy, syaw, tx, ty, tyaw, scale):  # type: ignore[no-untyped-def]
+    """The plan of the task, or None when the tool refused it with a typed error (any other
+    exception propagates and fails the test)."""
     text = TASK_YAML.format(sx=sx, sy=sy, syaw=syaw, tx=tx, ty=ty, tyaw=tyaw, scale=scale)
     try:
         plan = build_plan(parse_task(text))
-    except Ur5TrajError as e:  # anything else propagates and fails the test
+    except Ur5TrajError as e:
         event(f"refused: {type(e).__name__}")
         note(str(e))
-        return
+        return None
     event("planned")
+    return plan
+
+
+def _check_plan(plan, waypoints) -> None:  # type: ignore[no-untyped-def]
+    """Every sample within the plan's limits, segments contiguous, at rest at both ends, the end
+    on its waypoint; ``waypoints`` {name: (x, y, yaw_deg)} are where the task put them."""
     tr, lim = plan.trajectory, plan.limits
     n = len(tr)
     assert tr.q_rad.shape == tr.qd_rad_s.shape == tr.qdd_rad_s2.shape == (n, 6)
@@ -314,11 +342,6 @@ def test_random_place_and_mark_plans_respect_limits_or_fail_typed(sx, sy, syaw, 
     # the plan's own (speed-scaled) limits, every sample
     v = np.max(np.abs(tr.qd_rad_s) / lim.velocity_rad_s)
     assert v <= LIMIT_SLACK, f"velocity at {v:.9f} x its limit"
-    for s in plan.segments:
-        rows = slice(s.i_start, s.i_end + 1)
-        a = np.max(np.abs(tr.qdd_rad_s2[rows]) / lim.acceleration_rad_s2)
-        slack = LIMIT_SLACK if s.kind == "ptp" else LIN_ACCEL_SLACK
-        assert a <= slack, f"{s.name}: acceleration at {a:.9f} x its limit"
     lo, hi = lim.position_rad[:, 0], lim.position_rad[:, 1]
     assert np.all((tr.q_rad >= lo - 1e-9) & (tr.q_rad <= hi + 1e-9))
     # no jump: one period moves no joint further than its speed limit allows
@@ -327,8 +350,12 @@ def test_random_place_and_mark_plans_respect_limits_or_fail_typed(sx, sy, syaw, 
     for s in plan.segments:
         assert s.i_start == prev_end and s.i_end >= s.i_start
         prev_end = s.i_end
+        rows = slice(s.i_start, s.i_end + 1)
+        a = np.max(np.abs(tr.qdd_rad_s2[rows]) / lim.acceleration_rad_s2)
+        slack = LIMIT_SLACK if s.kind == "ptp" else LIN_ACCEL_SLACK
+        assert a <= slack, f"{s.name}: acceleration at {a:.9f} x its limit"
         if s.kind == "ptp":
-            jerk = np.diff(tr.qdd_rad_s2[s.i_start : s.i_end + 1], axis=0) / tr.dt_s
+            jerk = np.diff(tr.qdd_rad_s2[rows], axis=0) / tr.dt_s
             j = np.max(np.abs(jerk) / lim.jerk_rad_s3) if jerk.size else 0.0
             assert j <= LIMIT_SLACK, f"{s.name}: jerk at {j:.9f} x its limit"
         # every segment starts and ends at rest, the end on its waypoint
@@ -338,11 +365,37 @@ def test_random_place_and_mark_plans_respect_limits_or_fail_typed(sx, sy, syaw, 
         dp, da = se3.pose_error(fk(plan.robot, tr.q_rad[s.i_end]), goal.T_base_tool)
         assert dp <= 1e-6 and da <= 1e-6, f"{s.name}: {dp:.3g} m / {da:.3g} rad off {s.to_pose}"
     assert prev_end == n - 1
-    # the waypoints are where the task put them: start and target on the table, pen down
-    for name, (x, y, yaw) in {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)}.items():
+    for name, (x, y, yaw) in waypoints.items():
         T_goal = se3.make_T(se3.rpy_to_R(np.radians([180.0, 0.0, yaw])), [x, y, 0.0])
-        dp, da = se3.pose_error(fk(plan.robot, plan.poses[name].q_rad), T_goal)
-        assert dp <= 1e-9 and da <= 1e-9, name
+        dp, da = se3.pose_error(plan.poses[name].T_base_tool, T_goal)
+        assert dp <= 1e-12 and da <= 1e-12, name
+
+
+@settings(max_examples=150, deadline=None)
+@given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
+def test_random_place_and_mark_plans_respect_limits_or_fail_typed(
+    sx, sy, syaw, tx, ty, tyaw, scale
+):
+    """The demo's table region (every case plans: the refusal path is the next test's)."""
+    plan = _plan_or_refusal(sx, sy, syaw, tx, ty, tyaw, scale)
+    if plan is not None:
+        _check_plan(plan, {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)})
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.floats(-1.0, 0.3), st.floats(-0.8, 0.8), st.floats(-180.0, 180.0),
+    st.floats(-1.0, 0.3), st.floats(-0.8, 0.8), st.floats(-180.0, 180.0),
+    st.sampled_from([1.0, 0.3]),
+)
+def test_plans_anywhere_on_the_table_respect_limits_or_fail_typed(
+    sx, sy, syaw, tx, ty, tyaw, scale
+):
+    """The whole table within and beyond reach, any yaw: about a third is refused (out of
+    reach, a line through a singularity); the rest must satisfy the same properties."""
+    plan = _plan_or_refusal(sx, sy, syaw, tx, ty, tyaw, scale)
+    if plan is not None:
+        _check_plan(plan, {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)})
 
 
 @pytest.mark.xfail(

@@ -295,7 +295,8 @@ EXIT_INTERRUPTED = 130
 
 
 class _Progress:
-    """A progress bar on stderr, shown only once a run has taken longer than a second."""
+    """A progress bar on stderr, shown only on a terminal and once a run has taken longer than
+    a second; redrawn only when it changes."""
 
     def __init__(self, label: str) -> None:
         import time
@@ -303,18 +304,21 @@ class _Progress:
         self._t0 = time.perf_counter()
         self._clock = time.perf_counter
         self._label = label
-        self._shown = False
+        self._last = ""
+        self._enabled = sys.stderr.isatty()
 
     def __call__(self, fraction: float) -> None:
-        if not self._shown and self._clock() - self._t0 < 1.0:
+        if not self._enabled or (not self._last and self._clock() - self._t0 < 1.0):
             return
-        self._shown = True
         width = 30
         n = int(round(width * min(max(fraction, 0.0), 1.0)))
-        click.echo(f"\r{self._label} [{'#' * n}{'.' * (width - n)}] {100 * fraction:5.1f}%", err=True, nl=False)
+        text = f"\r{self._label} [{'#' * n}{'.' * (width - n)}] {100 * fraction:5.1f}%"
+        if text != self._last:
+            click.echo(text, err=True, nl=False)
+            self._last = text
 
     def close(self) -> None:
-        if self._shown:
+        if self._last:
             click.echo("", err=True)
 
 
@@ -413,3 +417,59 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
     if run.stop is not None:
         click.echo(f"protective stop at t = {run.stop.t_s:.3f} s: {run.stop.detail}", err=True)
         sys.exit(EXIT_PROTECTIVE_STOP)
+
+
+@main.command()
+@click.argument("plan_file", metavar="[PLAN]", default="out/plan.json", type=click.Path(path_type=str))
+@click.option("--regulate/--no-regulate", default=True, show_default=True,
+              help="Also run the reports' regulation schemes (rate, gradient).")
+@click.option("--json", "as_json", is_flag=True, help="Print the rows as JSON.")
+def compare(plan_file: str, regulate: bool, as_json: bool) -> None:
+    """Run one plan under every controller and print one row each: what the timed plan buys
+    over the reports' regulation, and how the controllers differ. Writes nothing.
+
+    \b
+    Example:
+      ur5traj compare                  # pd, rate, gradient tracking + rate, gradient regulating
+      ur5traj compare --no-regulate --json
+    """
+    from ur5traj.planfile import load_plan
+    from ur5traj.report import summarize
+    from ur5traj.simulate import simulate
+
+    p = load_plan(plan_file)
+    runs = [("pd", "track"), ("rate", "track"), ("gradient", "track")]
+    if regulate:
+        runs += [("rate", "regulate"), ("gradient", "regulate")]
+    rows = []
+    for controller, mode in runs:
+        bar = _Progress(f"{controller}/{mode}")
+        try:
+            run = simulate(p, controller=controller, mode=mode, progress=bar)
+        finally:
+            bar.close()
+        d = summarize(p, run).to_dict()
+        finals = [s["final_position_error_m"] for s in d["segments"]]
+        marks = [m["position_error_m"] for m in d["marks"] if m["position_error_m"] is not None]
+        rows.append({
+            "controller": controller, "mode": mode, "completed": d["completed"],
+            "stop_reason": d["stop_reason"], "cycle_time_s": d["cycle_time_s"],
+            "max_tool_error_m": d["max_tool_error_m"],
+            "max_final_position_error_m": max(finals) if finals else None,
+            "marks_touched": sum(m["contact"] for m in d["marks"]),
+            "max_mark_error_m": max(marks) if marks else None,
+            "peak_torque_ratio": d["peak_torque_ratio"], "realtime_factor": d["realtime_factor"],
+        })
+    if as_json:
+        click.echo(json.dumps({"planned_cycle_time_s": p.duration_s, "runs": rows}))
+        return
+    mm = lambda v: "-" if v is None else f"{1000 * v:.3f}"  # noqa: E731
+    click.echo(f"planned cycle time {p.duration_s:.3f} s")
+    click.echo(f"{'controller':10} {'mode':8} {'result':18} {'cycle s':>8} {'max tool mm':>11} "
+               f"{'max final mm':>12} {'marks':>5} {'mark err mm':>11} {'torque %':>8} {'RTF':>6}")
+    for r in rows:
+        result = "completed" if r["completed"] else f"stop: {r['stop_reason']}"
+        click.echo(f"{r['controller']:10} {r['mode']:8} {result:18} {r['cycle_time_s']:8.3f} "
+                   f"{mm(r['max_tool_error_m']):>11} {mm(r['max_final_position_error_m']):>12} "
+                   f"{r['marks_touched']:>5} {mm(r['max_mark_error_m']):>11} "
+                   f"{100 * r['peak_torque_ratio']:8.1f} {r['realtime_factor'] or 0:6.1f}")
