@@ -94,15 +94,11 @@ def _wrist_centre_rho(q: np.ndarray) -> float:
 
 # ----------------------------------------------------------------------------- (a) IK
 
-# Product bug (see the strict xfail below): with the arm stretched (c3 = 1: reach |a2| + |a3|)
-# the closed form keeps a branch only while its c3 <= 1 + 1e-10, i.e. a reach error under ~2e-11
-# m. Near a second singularity the rounding upstream of c3 is amplified past that and every
-# branch is dropped: (i) the wrist nearly, but not exactly, singular (WRIST_SINGULAR_SIN = 1e-9
-# <= |sin q5| <~ 2e-6: q6 = atan2 of two ~sin q5 sized numbers), (ii) the wrist centre within
-# ~1e-9 .. 1e-5 m of the shoulder-singular plane, but not on it (q1 = phi +- acos(d4/r) with
-# d4/r ~ 1). Seen for |q3| up to 3.3e-4 rad. The single-singularity properties below stay off
-# those bands (each is exercised fully otherwise, q3 = 0 and q5 = 0 exactly included), so they
-# keep guarding everything else; the bands have their own property, expected to fail.
+# Hard bands, once a bug (fixed by widening ik._ACOS_TOL to 1e-7): with the arm stretched
+# (c3 = 1) next to a second singularity, the rounding of an ill-conditioned q6 (wrist nearly
+# singular) or q1 (wrist centre near the shoulder-singular plane) pushed c3 past 1 + 1e-10 and
+# every branch was dropped. The single-singularity properties below stay off those bands; the
+# bands have a property of their own.
 WRIST_BAND = (ik.WRIST_SINGULAR_SIN, 1e-5)  # |sin q5| in here + arm stretched: the bug
 SHOULDER_BAND_M = 2e-5  # 0 < |rho| below this + arm stretched: the bug
 STRETCH_BAND = 1e-3  # |sin q3| below this counts as stretched (bug seen up to 3.3e-4)
@@ -146,7 +142,8 @@ def test_ik_roundtrip_arm_stretched(q1, q2, q3, q4, q5, q6):
 def test_ik_roundtrip_near_shoulder_singularity(q1, q3, q4, q5, q6, rho_m):
     """Wrist centre within 1 mm of the shoulder-singular plane, built by solving for q2. The
     stretched arm is included exactly on the plane (rho = 0 to rounding, which works); off it,
-    it is the known bug (xfail below), and so is the stretched arm with q5 in the wrist band."""
+    it has its own property below (the once-buggy band), as does the stretched arm with q5 in
+    the wrist band."""
     q = np.array([q1, _shoulder_q2(q3, q4, 0.99 * rho_m), q3, q4, q5, q6])
     rho = _wrist_centre_rho(q)
     assume(abs(rho) < SHOULDER_TOL_M)  # the construction is first order; FK has the last word
@@ -183,17 +180,6 @@ shoulder_band = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-9.0, -6.0)).m
 )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "product bug in ik.solve_analytic: no branch at all for some poses with the arm "
-        "stretched (q3 ~ 0) next to a second singularity, e.g. q = [0, 0, 0, -1.9375, 1e-7, 0] "
-        "(wrist: 1e-9 <= |sin q5| <~ 2e-6) or q = [0, -1.6860990755548209, 0, 0, -3, 0] (wrist "
-        "centre 1 um off the shoulder-singular plane). At full stretch a branch survives only "
-        "while c3 <= 1 + 1e-10 (~2e-11 m of reach); the ill-conditioned q6 (atan2 of ~sin q5 "
-        "sized numbers) or q1 (acos(d4/r) at d4/r ~ 1) push the rounding past it"
-    ),
-)
 @settings(max_examples=200, deadline=None, phases=(Phase.explicit, Phase.generate))
 @example(0.0, 0.0, 0.0, -1.9375, 1e-7, 0.0, 0.0, "wrist")  # minimal cases hypothesis found
 @example(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1e-6, "shoulder")
@@ -312,8 +298,8 @@ yaw_deg = st.floats(90.0 - 15.0, 90.0 + 15.0)
 LIMIT_SLACK = 1 + 1e-6  # as tests/test_plan.py
 # toppra enforces the acceleration constraint at its gridpoints only; between them the resampled
 # lin trajectory overshoots by a few ppm (seen: 4.9e-6 of the limit on joint 4). Tolerated here
-# up to 1e-4 so that a real violation still fails; the strict version is an xfail below.
-LIN_ACCEL_SLACK = 1 + 1e-4
+# to the same 1e-6 (toppra plans within limits shrunk by lin._TOPPRA_MARGIN).
+LIN_ACCEL_SLACK = LIMIT_SLACK
 
 
 def _plan_or_refusal(sx, sy, syaw, tx, ty, tyaw, scale):  # type: ignore[no-untyped-def]
@@ -398,18 +384,6 @@ def test_plans_anywhere_on_the_table_respect_limits_or_fail_typed(
         _check_plan(plan, {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "product bug in plan.build_plan / lin.plan_lin: a lin move follows the branch of the "
-        "pose it leaves and never checks where it arrives; when the IK filter rejected that "
-        "branch for the arrival pose (joint 4 beyond +-135 deg, 'the wrist would hit the upper "
-        "arm') and chose another, the plan still ends the line there: the trajectory breaks the "
-        "joint 4 rule and plan.poses[name].q_rad is not the configuration the arm reaches. "
-        "E.g. start = target = (-0.5, 0, 0) m, rpy (180, 0, 75) deg: start_hover->start ends "
-        "on branch 2 with q4 = -141.2 deg, plan.poses['start'] says branch 5"
-    ),
-)
 @settings(max_examples=60, deadline=None, phases=(Phase.explicit, Phase.generate))
 @example(-0.5, 0.0, 75.0, -0.5, 0.0, 75.0, 1.0)  # the case hypothesis found first
 @given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
@@ -433,16 +407,6 @@ def test_random_plans_visit_the_chosen_configurations(sx, sy, syaw, tx, ty, tyaw
     assert np.max(q4) <= math.radians(135.0) + 1e-9, f"|q4| up to {math.degrees(q4.max()):.1f} deg"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "product bug (minor) in lin.plan_lin: toppra enforces the joint acceleration limit at "
-        "its gridpoints only and the resampled line is never checked or rescaled, so lin "
-        "samples exceed the plan's acceleration limit by a few ppm (2.7e-6 of the limit on "
-        "joint 4 for start (-0.5, 0, 0), target (-0.5, 0.03125, 0), yaw 75 deg, speed_scale "
-        "0.5); tests/test_plan.py allows only 1e-6"
-    ),
-)
 @settings(max_examples=60, deadline=None, phases=(Phase.explicit, Phase.generate))
 @example(-0.5, 0.0, 75.0, -0.5, 0.03125, 75.0, 0.5)  # the case hypothesis found
 @given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))

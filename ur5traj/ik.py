@@ -34,7 +34,11 @@ _FAMILY_TOL = 1e-12
 # |sin q5| below this is the wrist singularity: q6 is then free and set to q6_singular_rad.
 WRIST_SINGULAR_SIN = 1e-9
 # Arguments of acos within this of +-1 are clipped (a pose exactly at a workspace boundary).
-_ACOS_TOL = 1e-10
+# 1e-7 absorbs the rounding of ill-conditioned intermediate angles next to a second singularity
+# (q6 near the wrist singularity carries ~1e-16/|sin q5| rad, q1 near the shoulder singularity
+# ~sqrt(1e-16) rad) with the arm stretched; it costs at most ~2e-8 m on a pose that is out of
+# reach by that much.
+_ACOS_TOL = 1e-7
 
 
 # ----------------------------------------------------------------------------- closed form
@@ -149,7 +153,7 @@ def solve_analytic(
     wxe, wye, wze = (p05[..., i][..., None, None] for i in range(3))
     s5, cc5 = np.sin(th5), np.cos(th5)
 
-    def planar(th6: F64) -> tuple[F64, F64, F64, NDArray[np.bool_]]:
+    def planar(th6: F64) -> tuple[F64, F64, F64, NDArray[np.bool_], F64]:
         s6, c6 = np.sin(th6), np.cos(th6)
         vx = wxe + d5 * (s6 * col[0][0] + c6 * col[0][1])
         vy = wye + d5 * (s6 * col[1][0] + c6 * col[1][1])
@@ -161,7 +165,7 @@ def solve_analytic(
         x4 = [cc5 * (c6 * col[i][0] - s6 * col[i][1]) - s5 * col[i][2] for i in range(3)]
         phi234 = np.arctan2(x4[2], c1e * x4[0] + s1e * x4[1])
         th4 = phi234[..., None] - th2 - th3
-        return th2, th3, th4, ok3
+        return th2, th3, th4, ok3, c3
 
     def reach2(t6: F64) -> F64:
         s6, c6 = np.sin(t6), np.cos(t6)
@@ -171,7 +175,7 @@ def solve_analytic(
         px = c1e * vx + s1e * vy
         return px * px + py * py
 
-    th2, th3, th4, ok3 = planar(th6)
+    th2, th3, th4, ok3, c3 = planar(th6)
     # At the wrist singularity the axes of joints 2, 3, 4 and 6 are parallel but offset by d5:
     # q6 is free, yet not every q6 leaves the planar arm a solution. The planar reach squared is
     # exactly A + B cos(q6) + C sin(q6) there (frame 4 circles the joint 6 axis at radius d5):
@@ -199,7 +203,8 @@ def solve_analytic(
                 best = np.where(take, cand, best)
                 best_d = np.where(take, dist, best_d)
         th6 = np.where(need, best, th6)
-        r2_, r3_, r4_, rok = planar(th6)
+        r2_, r3_, r4_, rok, rc3 = planar(th6)
+        c3 = np.where(need, rc3, c3)
         th2 = np.where(need[..., None], r2_, th2)
         th3 = np.where(need[..., None], r3_, th3)
         th4 = np.where(need[..., None], r4_, th4)
@@ -220,7 +225,29 @@ def solve_analytic(
     q = se3.wrap_angle(theta - robot.dh.theta_offset_rad)
     ok = ok15[..., None] & ok3
     q = np.where(ok[..., None], q, np.nan)
-    return q.reshape(T.shape[:-2] + (8, 6))
+    # Rows at a workspace boundary (a cosine within 1e-9 of +-1) may have been clipped.
+    edge = (np.abs(ratio) > 1.0 - _EDGE)[..., None, None, None] | (np.abs(c3) > 1.0 - _EDGE)[..., None]
+    q = q.reshape(T.shape[:-2] + (8, 6))
+    if reach_tolerance <= _ACOS_TOL and np.any(edge & ok):
+        q = _polish_edges(robot, T, q, (edge & ok).reshape(T.shape[:-2] + (8,)))
+    return q
+
+
+# Cosines this close to +-1 put a branch on the workspace boundary, where clipping within
+# _ACOS_TOL may have moved it off the exact pose: such rows are polished numerically.
+_EDGE = 1e-9
+
+
+def _polish_edges(robot: RobotModel, T: F64, q: F64, edge: NDArray[np.bool_]) -> F64:
+    """Newton-polish the boundary rows of q (..., 8, 6) onto their poses T (..., 4, 4); a row
+    that does not reach its pose to 1e-10 was out of reach and becomes NaN."""
+    q = q.copy()
+    Tb = np.broadcast_to(T[..., None, :, :], q.shape[:-1] + (4, 4))
+    for idx in zip(*np.nonzero(edge)):
+        res = solve_numeric(robot, Tb[idx], q[idx], max_restarts=0, max_iterations=20,
+                            waypoint_step_m=math.inf, waypoint_step_rad=math.inf)
+        q[idx] = se3.wrap_angle(res.q) if res.success else np.nan
+    return q
 
 
 def _solve_analytic_one(robot: RobotModel, T06: F64, reach_tolerance: float) -> F64 | None:
@@ -238,6 +265,8 @@ def _solve_analytic_one(robot: RobotModel, T06: F64, reach_tolerance: float) -> 
     if r == 0.0 or abs(d4 / r) > 1.0 + reach_tolerance:
         return out
     acos1 = math.acos(max(-1.0, min(1.0, d4 / r)))
+    edge1 = abs(d4 / r) > 1.0 - _EDGE
+    edges: list[int] = []
     phi = math.atan2(wy, wx)
     lim3 = 1.0 + reach_tolerance
     two_pi = 2.0 * math.pi
@@ -265,6 +294,8 @@ def _solve_analytic_one(robot: RobotModel, T06: F64, reach_tolerance: float) -> 
             if abs(c3) > lim3:
                 continue
             acos3 = math.acos(max(-1.0, min(1.0, c3)))
+            if edge1 or abs(c3) > 1.0 - _EDGE:
+                edges += [4 * i_s + 2 * i_w, 4 * i_s + 2 * i_w + 1]
             # x4 = c5 x5 - s5 z5, x5 = c6 x6 - s6 y6: its angle in the plane of frame 1
             x4x = cc5 * (c6 * r00 - s6 * r01) - s5 * r02
             x4y = cc5 * (c6 * r10 - s6 * r11) - s5 * r12
@@ -281,6 +312,11 @@ def _solve_analytic_one(robot: RobotModel, T06: F64, reach_tolerance: float) -> 
                     v = v + two_pi if v < 0.0 else v
                     v -= math.pi
                     row[j] = v + two_pi if v <= -math.pi else v
+    if edges and reach_tolerance <= _ACOS_TOL:
+        mask = np.zeros(8, dtype=bool)
+        mask[edges] = True
+        T = robot.T_base_link0 @ T06 @ robot.T_flange_tool
+        out = _polish_edges(robot, T, out, mask)
     return out
 
 

@@ -32,6 +32,8 @@ MAX_JOINT_RATE_RAD_PER_M = 50.0
 _BRANCH_JUMP_RAD = 0.5
 # URScript movel default tool acceleration (m/s^2), used as the line's acceleration cap.
 TOOL_ACCEL_M_S2 = 1.2
+# Relative margin on the limits handed to toppra (see plan_lin).
+_TOPPRA_MARGIN = 1e-3
 # Angular tool speed cap for lines that mostly rotate (rad/s), URScript-like.
 TOOL_ANGULAR_SPEED_RAD_S = 1.0
 
@@ -150,6 +152,10 @@ def plan_lin(
                      if length_m >= 1e-6 else tool_speed_m_s)
     amax = np.append(limits.acceleration_rad_s2, tool_accel_m_s2 * equiv_m / max(length_m, 1e-12)
                      if length_m >= 1e-6 else tool_accel_m_s2)
+    # toppra enforces the limits at its gridpoints; between them the resampled joint
+    # acceleration can overshoot by a few ppm. Plan within limits shrunk by this margin.
+    vmax = vmax * (1.0 - _TOPPRA_MARGIN)
+    amax = amax * (1.0 - _TOPPRA_MARGIN)
     pc_vel = constraint.JointVelocityConstraint(np.stack([-vmax, vmax], axis=1))
     pc_acc = constraint.JointAccelerationConstraint(np.stack([-amax, amax], axis=1))
     grid = np.linspace(0.0, equiv_m, max(100, min(400, n * 2)))

@@ -127,6 +127,55 @@ def _uses_lin_from(moves: tuple, name: str) -> str | None:  # type: ignore[type-
     return None
 
 
+def _choose_for_line(robot: RobotModel, T: F64, T_next: F64, seed: F64, table_z_m: float,
+                     name: str, nxt: str) -> NamedPose | None:
+    """The branch for ``name`` nearest to ``seed`` on which both it and the pose ``nxt`` that a
+    straight line leads to pass the IK filter; None when there is no such branch."""
+    from ur5traj.ik import branch_reasons, solve_branches
+
+    shifted, here = branch_reasons(robot, solve_branches(robot, T), seed, table_z_m=table_z_m)
+    _, there = branch_reasons(robot, solve_branches(robot, T_next), seed, table_z_m=table_z_m)
+    ok = [b for b in range(8) if not here[b] and not there[b]]
+    if not ok:
+        return None
+    best = min(ok, key=lambda b: float(np.linalg.norm(shifted[b] - seed)))
+    rejected = tuple(
+        (b, here[b] or f"the line to {nxt!r} would end on this branch with {there[b]}")
+        for b in range(8) if b not in ok
+    ) + tuple((b, f"farther from the previous waypoint than branch {best}") for b in ok if b != best)
+    return NamedPose(name, shifted[best].copy(), T, best, tuple(sorted(rejected)))
+
+
+def _branch_of(robot: RobotModel, q: F64, fallback: int) -> int:
+    """The closed-form branch index that q lies on (fallback for non-UR tables)."""
+    from ur5traj.ik import solve_analytic, ur_family_mismatch
+    from ur5traj.kinematics import fk
+
+    if ur_family_mismatch(robot):
+        return fallback
+    S = solve_analytic(robot, fk(robot, q))
+    d = np.max(np.abs(np.angle(np.exp(1j * (np.nan_to_num(S, nan=1e3) - q)))), axis=-1)
+    return int(np.argmin(d))
+
+
+def _check_line_configurations(robot: RobotModel, q_line: F64, table_z_m: float, segment: str) -> None:
+    """Every configuration a straight line passes through passes the IK filter (joint 4 rule,
+    clearance above the table); raises PlanningError naming where it does not."""
+    from ur5traj.errors import PlanningError
+    from ur5traj.ik import branch_reasons
+
+    idx = np.unique(np.append(np.arange(0, len(q_line), 4), len(q_line) - 1))
+    _, reasons = branch_reasons(robot, q_line[idx], q_line[idx[0]], table_z_m=table_z_m)
+    for k, why in zip(idx, reasons):
+        if why:
+            frac = k / max(len(q_line) - 1, 1)
+            raise PlanningError(
+                segment,
+                f"the straight line reaches a configuration the IK filter rejects at "
+                f"{100 * frac:.0f}% ({why}); change the pose's orientation or position",
+            )
+
+
 def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]:  # type: ignore[no-untyped-def,type-arg]
     """Joint configuration and tool pose of every pose the moves visit, IK seeded by the
     previously visited waypoint so the arm stays on one branch where it can."""
@@ -156,13 +205,21 @@ def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]
         T = given_T(name)
         if T is None:
             raise KeyError(name)
-        # Seed: a taught pose this one leads to on a line fixes the branch to stay on.
+        # A line leaves this pose on the branch it has here: a taught pose at the line's end
+        # fixes that branch; a Cartesian one must be feasible on the same branch too.
         seed = q_prev
         nxt = _uses_lin_from(moves, name)
+        T_next = None
         if nxt is not None:
             nspec = specs.get(nxt)
             if nspec is not None and nspec.joints_rad is not None:
                 seed = np.asarray(nspec.joints_rad, dtype=np.float64)
+            else:
+                T_next = given_T(nxt)
+        if T_next is not None:
+            both = _choose_for_line(robot, T, T_next, seed, task.table_z_m, name, nxt)
+            if both is not None:
+                return both
         choice = solve_and_choose(robot, T, seed, table_z_m=task.table_z_m, pose_name=name)
         return NamedPose(name, choice.q, T, choice.branch, choice.rejected)
 
@@ -185,7 +242,6 @@ def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]
 
 def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
     """Plan the task: waypoint IK, ruckig joint moves, toppra lines, one sampled trajectory."""
-    from ur5traj.ik import solve_analytic, ur_family_mismatch
     from ur5traj.kinematics import fk
     from ur5traj.lin import plan_lin
     from ur5traj.ptp import plan_ptp
@@ -198,6 +254,7 @@ def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
     poses = resolve_poses(task, robot, moves)
 
     q = poses["home"].q_rad.copy()
+    arrived = {"home"}
     t_parts, q_parts, qd_parts, qdd_parts = [], [], [], []
     segments: list[Segment] = []
     i0, t0 = 0, 0.0
@@ -218,10 +275,16 @@ def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
         i1 = i0 + n - 1
         t1 = t0 + float(s.t_s[-1])
         branch = target.branch
-        if m.kind == "lin" and not ur_family_mismatch(robot):
-            S = solve_analytic(robot, fk(robot, s.q_rad[-1]))
-            d = np.max(np.abs(np.angle(np.exp(1j * (np.nan_to_num(S, nan=1e3) - s.q_rad[-1])))), axis=-1)
-            branch = int(np.argmin(d))
+        if m.kind == "lin":
+            _check_line_configurations(robot, s.q_rad, task.table_z_m, m.name)
+            branch = _branch_of(robot, s.q_rad[-1], target.branch)
+        if m.to_pose not in arrived:
+            # The pose is where the arm really gets to (a line may end on another, equally
+            # feasible, branch than the waypoint IK chose).
+            arrived.add(m.to_pose)
+            if m.kind == "lin":
+                poses[m.to_pose] = NamedPose(m.to_pose, s.q_rad[-1].copy(), target.T_base_tool,
+                                             branch, target.rejected)
         segments.append(Segment(m.name, m.kind, m.from_pose, m.to_pose, t0, t1, i0, i1, branch))
         q = s.q_rad[-1].copy()
         i0, t0 = i1, t1
