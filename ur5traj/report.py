@@ -482,6 +482,7 @@ def plot_run(path: str | os.PathLike[str], plan: Plan, run: RunLog) -> None:
     ax_f.plot(t, run.contact_force_n, color="#2ca02c", linewidth=0.9, alpha=0.8,
               label="contact force", **style)
     ax_f.set_ylabel("marker contact force (N)", color="#2ca02c")
+    ax_f.set_ylim(0.0, max(1.0, 1.1 * float(np.max(run.contact_force_n))))  # forces are >= 0
     h1, l1 = ax_p.get_legend_handles_labels()
     h2, l2 = ax_f.get_legend_handles_labels()
     ax_p.legend(h1 + h2, l1 + l2, loc="upper left", bbox_to_anchor=(1.06, 1.0), fontsize=8)
