@@ -128,9 +128,9 @@ def make_run(plan: Plan, m: int = N, *, stop_at: int | None = None) -> RunLog:
         if i < m:
             force[i] = MARK_FORCES_N[j]
             point[i] = start + MARK_OFFSET_M + [MARK_SPREAD_M[j], 0.0, 0.0]
-    if m > 45:  # below the contact threshold, far away: must be ignored
-        force[45] = 0.005
-        point[45] = start + [0.05, 0.05, 0.0]
+    if m > 45:  # a touch with no force, on the mark: counts (geometric contact), weighs nothing
+        force[45] = 0.0
+        point[45] = start + MARK_OFFSET_M
     if m > 130:  # a touch on the way home: outside the target mark's window
         force[130] = 3.0
         point[130] = np.asarray(POSITIONS["target"])
@@ -464,3 +464,17 @@ def test_import_does_not_load_matplotlib() -> None:
     code = "import sys, ur5traj.report; print('matplotlib' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "False"
+
+
+def test_mark_touched_without_force_is_still_a_touch(plan: Plan) -> None:
+    """The felt tip in the table with (numerically) no force yet is a touch; its position is
+    the plain mean of the contact points."""
+    run = make_run(plan)
+    force = np.zeros_like(run.contact_force_n)
+    run = RunLog(**{**run.__dict__, "contact_force_n": force})
+    start = report.summarize(plan, run).marks[0]
+    assert start.contact and start.contact_force_n == 0.0
+    points = run.contact_point_m[38:46]
+    ok = np.all(np.isfinite(points), axis=-1)
+    expected = np.linalg.norm(points[ok, :2].mean(axis=0) - np.asarray(POSITIONS["start"])[:2])
+    assert start.position_error_m == pytest.approx(expected)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from typing import Any
 
@@ -19,6 +20,7 @@ from ur5traj.errors import Ur5TrajError
 
 EXIT_BAD_INPUT = 2
 EXIT_PROTECTIVE_STOP = 3
+EXIT_INTERRUPTED = 130
 
 
 class _Located(Ur5TrajError):
@@ -26,6 +28,10 @@ class _Located(Ur5TrajError):
 
     def __init__(self, path: str, err: Ur5TrajError) -> None:
         super().__init__(f"{path}: {err}")
+
+
+class _OutputError(Ur5TrajError):
+    """An output directory or file that cannot be written."""
 
 
 class _Group(click.Group):
@@ -41,6 +47,13 @@ class _Group(click.Group):
             where = err.ctx.command_path if err.ctx is not None else ctx.command_path
             click.echo(f"error: {where}: {err.format_message()} (see --help)", err=True)
             ctx.exit(EXIT_BAD_INPUT)
+        except OSError as err:  # an output directory that is a file, no permission, disk full
+            where = f" {err.filename}" if err.filename else ""
+            click.echo(f"error: cannot write{where}: {err.strerror or err}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
+        except (KeyboardInterrupt, click.Abort):
+            click.echo("interrupted", err=True)
+            ctx.exit(EXIT_INTERRUPTED)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -213,6 +226,23 @@ def ik(
         sys.exit(EXIT_BAD_INPUT)
 
 
+def _prepare_out(out_dir: str, names: list[str]) -> Any:
+    """The output directory, created, with none of the files to write being a directory: checked
+    before any work so a long run cannot fail at its very end."""
+    from pathlib import Path
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise _OutputError(f"-o {out_dir}: exists and is not a directory")
+    for n in names:
+        if (out / n).is_dir():
+            raise _OutputError(f"{out / n}: is a directory; remove it or choose another -o")
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise _OutputError(f"-o {out_dir}: not writable")
+    return out
+
+
 def _segment_rows(plan: Any) -> list[dict[str, Any]]:
     from ur5traj.kinematics import jacobian_base
 
@@ -242,7 +272,7 @@ def _segment_rows(plan: Any) -> list[dict[str, Any]]:
 @click.option("-o", "--out", "out_dir", default="out", show_default=True,
               type=click.Path(file_okay=False, path_type=str), help="Output directory.")
 @click.option("--json", "as_json", is_flag=True, help="Print the segment table as JSON.")
-@click.option("--no-record", is_flag=True, help="Do not write plan.rrd.")
+@click.option("--no-record", is_flag=True, help="Do not write plan.rrd (an existing one is left as it is).")
 def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
     """Plan a YAML task: IK for every waypoint, ruckig joint moves, toppra straight lines.
 
@@ -254,7 +284,6 @@ def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
       ur5traj plan tasks/place_and_mark.yaml
       ur5traj plan tasks/square.yaml -o out/square --no-record
     """
-    from pathlib import Path
 
     from ur5traj.plan import build_plan
     from ur5traj.planfile import save_plan
@@ -266,8 +295,7 @@ def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
     except Ur5TrajError as err:
         raise _Located(task_file, err) from None
     rows = _segment_rows(p)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _prepare_out(out_dir, ["plan.json"] + ([] if no_record else ["plan.rrd"]))
     written = []
     if not no_record:
         from ur5traj.record import write_plan_recording
@@ -290,8 +318,6 @@ def plan(task_file: str, out_dir: str, as_json: bool, no_record: bool) -> None:
     for w in written:
         click.echo(f"wrote {w}")
 
-
-EXIT_INTERRUPTED = 130
 
 
 class _Progress:
@@ -332,7 +358,8 @@ class _Progress:
 @click.option("-o", "--out", "out_dir", default="out", show_default=True,
               type=click.Path(file_okay=False, path_type=str), help="Output directory.")
 @click.option("--noise-rad", type=float, default=0.0, show_default=True, help="Encoder noise (std, rad).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise generator.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the noise generator.")
 @click.option("--payload-kg", type=float, default=0.0, show_default=True, help="Unmodelled mass at the tool (kg).")
 @click.option("--latency-cycles", type=int, default=1, show_default=True, help="Control latency in cycles.")
 @click.option("--torque-scale", type=float, default=1.0, show_default=True, help="Scale of the motor torque limits.")
@@ -340,7 +367,7 @@ class _Progress:
 @click.option("--push-at-s", type=float, default=0.0, show_default=True, help="When the push starts (s); it lasts 0.2 s.")
 @click.option("--gain", "gain_per_s", type=float, default=None,
               help="Cartesian gain K (1/s) of rate/gradient (default 20 / 40 tracking, 5 / 20 regulating).")
-@click.option("--no-record", is_flag=True, help="Do not write run.rrd.")
+@click.option("--no-record", is_flag=True, help="Do not write run.rrd (an existing one is left as it is).")
 @click.option("--json", "as_json", is_flag=True, help="Print summary.json instead of the table.")
 def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad: float, seed: int,
             payload_kg: float, latency_cycles: int, torque_scale: float, push_n: float,
@@ -358,11 +385,10 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
       ur5traj execute -c gradient --mode regulate      # the seeds' scheme, no timed plan
     """
     import signal
-    from pathlib import Path
 
     from ur5traj.planfile import load_plan
     from ur5traj.report import format_table, plot_run, summarize, write_summary_json
-    from ur5traj.simulate import Faults, simulate
+    from ur5traj.simulate import Faults, check_config, simulate
 
     for name, v in (("--noise-rad", noise_rad), ("--payload-kg", payload_kg),
                     ("--torque-scale", torque_scale), ("--push-n", push_n), ("--push-at-s", push_at_s)):
@@ -373,6 +399,8 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
     p = load_plan(plan_file)
     faults = Faults(noise_rad=noise_rad, latency_cycles=latency_cycles, payload_kg=payload_kg,
                     torque_scale=torque_scale, push_n=push_n, push_at_s=push_at_s)
+    check_config(p, controller=controller, mode=mode, faults=faults)
+    out = _prepare_out(out_dir, ["summary.json", "run.png"] + ([] if no_record else ["run.rrd"]))
     stop_flag = {"set": False}
 
     def on_sigint(signum: int, frame: Any) -> None:
@@ -387,8 +415,6 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
         bar.close()
         signal.signal(signal.SIGINT, previous)
     summary = summarize(p, run)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     # Keep writing even if a second Ctrl-C arrives: every output is atomic, and a stopped run
     # must still leave its recording.
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -5,8 +5,8 @@ extrapolates ``q + qd tau + qdd tau^2 / 2`` within the cycle, as UR's firmware i
 - :class:`JointPD`: joint trajectory tracking: the plan's q, qd, qdd are the setpoints and the
   servo's PD closes the loop.
 - :class:`ResolvedRate`: the seeds' resolved-rate control on the tool pose with a P term:
-  body twist ``V = Ad(E) V_ref + K xi``, ``xi = log(T^-1 T_ref)``, joint velocity by damped least
-  squares of the body Jacobian, plus a joint-centring term in its nullspace; setpoints are
+  ``qd = J_b(q_ref)^+ V_ref + J_b(q)^+ K xi``, ``xi = log(T^-1 T_ref)``, damped least squares
+  inverses of the body Jacobian, plus a joint-centring term in its nullspace; setpoints are
   integrated from it.
 - :class:`JacobianTranspose`: the seeds' gradient control: the same error through ``J_b^T`` with
   a gain, plus the plan's joint velocity as feedforward.
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ur5traj import se3
-from ur5traj.kinematics import base_to_body, fk_and_jacobian_base
+from ur5traj.kinematics import base_to_body, fk_and_jacobian_base, jacobian_body
 from ur5traj.robot import RobotModel
 
 F64 = NDArray[np.float64]
@@ -102,7 +102,8 @@ class _Cartesian:
         return se3.se3_log(E), Jb, E
 
     def _integrate(self, qd: F64, ref: Reference, dt_s: float) -> Setpoint:
-        assert self._q_cmd is not None, "reset() first"
+        if self._q_cmd is None:
+            raise RuntimeError(f"{type(self).__name__}.reset(q) must be called before command()")
         q_cmd = self._q_cmd
         self._q_cmd = q_cmd + qd * dt_s
         # qd is the mean velocity over the cycle: the servo extrapolates linearly to the next
@@ -120,9 +121,12 @@ class ResolvedRate(_Cartesian):
     centring_gain_per_s: float = 0.5
 
     def command(self, ref: Reference, q_meas: F64, dt_s: float) -> Setpoint:
-        xi, Jb, E = self._error(ref, q_meas)
-        V = se3.adjoint(E) @ ref.body_twist + self.gain_per_s * xi
-        qd = dls_solve(Jb, V, self.damping)
+        xi, Jb, _ = self._error(ref, q_meas)
+        # Feedforward: the reference twist through the Jacobian of the configuration it belongs
+        # to (the setpoint is executed there, latency cycles ahead of the measurement); the
+        # error twist through the Jacobian of the measured configuration.
+        qd = dls_solve(jacobian_body(self.robot, ref.q_rad), ref.body_twist, self.damping)
+        qd = qd + dls_solve(Jb, self.gain_per_s * xi, self.damping)
         # Joint centring in the Jacobian's (damped) nullspace: empty for a 6-D task away from a
         # singularity, it keeps the elbow and wrist from wandering near one.
         lo, hi = self.robot.limits.position_rad[:, 0], self.robot.limits.position_rad[:, 1]

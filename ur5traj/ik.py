@@ -597,6 +597,15 @@ def branch_reasons(
     frames = fk_frames(robot, np.where(np.isfinite(cand), cand, 0.0))
     tool_z = (frames[:, 6] @ robot.T_flange_tool)[:, 2, 3]
     joint_z = frames[:, 2:6, 2, 3]  # origins of joints 3..6 (DH frames 2..5)
+    # Lowest point of every link capsule that moves with the joints from 2 on (the base and
+    # shoulder housings cannot change height).
+    movable = [c for c in robot.capsules if c.frame >= 2]
+    capsule_low = np.empty((cand.shape[0], len(movable)))
+    for i, c in enumerate(movable):
+        F = frames[:, c.frame]
+        z0 = F[:, 2, :3] @ np.asarray(c.p0_m) + F[:, 2, 3]
+        z1 = F[:, 2, :3] @ np.asarray(c.p1_m) + F[:, 2, 3]
+        capsule_low[:, i] = np.minimum(z0, z1) - c.radius_m
     reasons: list[str] = []
     for b in range(cand.shape[0]):
         if not finite[b]:
@@ -616,6 +625,14 @@ def branch_reasons(
             reasons.append(
                 f"joint 4 at {math.degrees(q4):.1f} deg is outside +-{math.degrees(q4_limit_rad):.0f}"
                 " deg (the wrist would hit the upper arm)"
+            )
+            continue
+        hit = capsule_low[b] < table_z_m
+        if np.any(hit):
+            i = int(np.argmin(capsule_low[b]))
+            reasons.append(
+                f"link {movable[i].frame} housing {1000 * (table_z_m - capsule_low[b, i]):.0f} mm"
+                " into the table"
             )
             continue
         low = joint_z[b] < table_z_m + joint_margin_m

@@ -405,6 +405,8 @@ class CycleInfo(NamedTuple):
     contact_force_n: float  # peak marker-table normal force during the cycle
     contact_point_m: F64  # (3,) contact point at that peak (NaN without contact)
     torque_request_nm: F64  # (6,) the servo's torque before clipping, last step
+    longest_saturation_steps: int  # longest run of consecutive saturated steps of any joint
+    # seen during the cycle (including the run carried in from earlier cycles)
 
 
 _NAN3 = np.full(3, np.nan)
@@ -604,6 +606,7 @@ class Plant:
         force_max = 0.0
         point = _NAN3
         a_half = 0.5 * qdd_cmd if extrapolate_accel else None
+        longest = int(sat_run.max())
         q_c = np.empty(6)
         qd_c = np.empty(6)
         request = np.empty(6)
@@ -658,6 +661,7 @@ class Plant:
                 sat_cycle |= sat
                 sat_run += sat
                 sat_run[~sat] = 0
+                longest = max(longest, int(sat_run.max()))
             else:
                 sat_run[:] = 0
             if d.ncon:
@@ -665,7 +669,7 @@ class Plant:
                 if c.in_contact and c.force_n >= force_max:
                     force_max, point = c.force_n, c.point_m
         self._kinematics_stale = True
-        return CycleInfo(applied, sat_cycle, force_max, point, request.copy())
+        return CycleInfo(applied, sat_cycle, force_max, point, request.copy(), longest)
 
     def brake(self) -> None:
         """Protective stop: the servo holds the current position at zero velocity (no inertia

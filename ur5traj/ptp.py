@@ -59,13 +59,16 @@ def _calculate(q0: F64, q1: F64, limits: JointLimits, name: str):  # type: ignor
         traj = Trajectory(6)
         try:
             result = otg.calculate(inp, traj)
-        except RuckigError as err:
-            last = str(err).strip().splitlines()[0]
+        except (RuckigError, ValueError) as err:  # ValueError: a result code the binding
+            # does not know, seen for extreme limits (speed_scale 1e-4)
+            last = (str(err).strip().splitlines() or [type(err).__name__])[0]
             continue
         if result in (Result.Working, Result.Finished):
             return traj, float(traj.duration)
         last = str(result)
-    raise PlanningError(name, f"ruckig could not plan the move ({last})")
+    raise PlanningError(
+        name, f"ruckig could not plan the move ({last}); are the limits too small (speed_scale)?"
+    )
 
 
 def plan_ptp(

@@ -243,7 +243,9 @@ def _marks(
 ) -> tuple[MarkSummary, ...]:
     force = np.asarray(run.contact_force_n, dtype=np.float64)
     point = np.asarray(run.contact_point_m, dtype=np.float64)
-    touching = (force > CONTACT_THRESHOLD_N) & np.all(np.isfinite(point), axis=-1)
+    # A touch is geometric contact (the tip in the table): the soft contact may not have built
+    # up force yet during a brief touch. The position is force-weighted where there is force.
+    touching = np.all(np.isfinite(point), axis=-1)
     by_segment = {id(g.plan_segment): n for n, g in enumerate(groups) if g.plan_segment is not None}
     out = []
     for seg in plan.segments:
@@ -258,7 +260,10 @@ def _marks(
             out.append(MarkSummary(seg.to_pose, seg.name, False, None, 0.0))
             continue
         w = force[rows]
-        xy = np.sum(point[rows, :2] * w[:, None], axis=0) / np.sum(w)
+        if np.sum(w) > CONTACT_THRESHOLD_N:
+            xy = np.sum(point[rows, :2] * w[:, None], axis=0) / np.sum(w)
+        else:
+            xy = np.mean(point[rows, :2], axis=0)
         goal_xy = np.asarray(plan.poses[seg.to_pose].T_base_tool, dtype=np.float64)[:2, 3]
         err = float(np.linalg.norm(xy - goal_xy))
         out.append(MarkSummary(seg.to_pose, seg.name, True, err, float(np.max(w))))

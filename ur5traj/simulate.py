@@ -34,6 +34,17 @@ from ur5traj.runlog import Event, RunLog, StopInfo
 
 F64 = NDArray[np.float64]
 
+# Regulate mode (the seeds' schemes): default gains K (1/s) of q <- q - K dt J^-1 xi (rate) and
+# q <- q - K dt J^T W xi (gradient), chosen for a fast but overshoot-free approach; the
+# commanded speed stays within this fraction of the plan's joint speed limits.
+REGULATE_GAIN_PER_S = {"rate": 5.0, "gradient": 20.0}
+REGULATE_SPEED_FRACTION = 0.95
+# A joint speed below this (rad/s, ~1 deg/s) on every joint counts as still at a waypoint; a
+# converged regulator whose arm stays still this long (s) has arrived even if a fault keeps the
+# measured tool outside the tolerance.
+SETTLED_RAD_S = 0.02
+SETTLED_DWELL_S = 0.2
+
 STOP_REASONS = (
     "joint_position_limit",
     "joint_speed_limit",
@@ -122,6 +133,12 @@ def _validate(controller: str, mode: str, faults: Faults, physics_dt_s: float, d
     return n_sub
 
 
+def check_config(plan: Plan, *, controller: str = "pd", mode: str = "track",
+                 faults: Faults = Faults(), physics_dt_s: float = 0.001) -> None:
+    """Raise :class:`SimulationConfigError` for a run :func:`simulate` would refuse."""
+    _validate(controller, mode, faults, physics_dt_s, plan.trajectory.dt_s)
+
+
 def simulate(
     plan: Plan,
     *,
@@ -182,6 +199,7 @@ def simulate(
     stop: StopInfo | None = None
     interrupted = False
     sat_run = np.zeros(6, dtype=np.int64)
+    longest_sat = [0]  # longest run of saturated physics steps seen so far (any joint)
     pending: deque[Setpoint] = deque()
     hold = Setpoint(tr.q_rad[0].copy(), np.zeros(6), np.zeros(6))
     for _ in range(faults.latency_cycles):
@@ -196,10 +214,11 @@ def simulate(
     leg_t0 = 0.0
     q_reg = tr.q_rad[0].copy()
     reg_qd = np.zeros(6)
-    # Regulation uses the plan's (scaled) limits, with a 5% margin on speed.
-    reg_vmax = plan.limits.velocity_rad_s * 0.95
+    still_since: float | None = None
+    # Regulation uses the plan's (scaled) limits, with a margin on speed.
+    reg_vmax = plan.limits.velocity_rad_s * REGULATE_SPEED_FRACTION
     reg_amax = plan.limits.acceleration_rad_s2
-    reg_gain = gain_per_s if gain_per_s is not None else (5.0 if controller == "rate" else 20.0)
+    reg_gain = gain_per_s if gain_per_s is not None else REGULATE_GAIN_PER_S.get(controller, 1.0)
 
     k = 0
     tau = np.zeros(6)
@@ -242,7 +261,7 @@ def simulate(
         record(k, q_ref, T_ref, pending[0].q_rad if pending else hold.q_rad, seg)
         reason, detail = _check(
             plant, q_true, qd_true, buf.T[-1], T_ref, mode, controller, ctrl, lo, hi, vmax,
-            sat_run, sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot,
+            sat_run, sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot, longest_sat,
         )
         if reason is not None:
             stop = StopInfo(t_k, reason, detail, q_true)
@@ -273,8 +292,23 @@ def simulate(
                 ref_now = ref._replace(T_base_tool=T_ref)
                 sp = ctrl.command(ref_now, q_meas, dt)
         else:
-            dp, da = se3.pose_error(buf.T[-1], T_ref)  # the measured arm, not the command
-            if dp < monitor.regulate_tol_m and da < monitor.regulate_tol_rad and np.max(np.abs(qd_true)) < 1e-3:
+            step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
+                                 dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
+            # A waypoint is reached when the measured tool is within the seeds' tolerance and
+            # the arm is still, or, failing that, once the regulator itself has converged and the
+            # arm has stayed still for SETTLED_DWELL_S: what the arm then really reached is
+            # measured and reported, not waited for (a payload's sag would stall it forever).
+            dp_meas, da_meas = se3.pose_error(buf.T[-1], T_ref)
+            still = float(np.max(np.abs(qd_true))) < SETTLED_RAD_S
+            converged = (step.position_error_m < monitor.regulate_tol_m
+                         and step.orientation_error_rad < monitor.regulate_tol_rad)
+            still_since = still_since if (still and converged) else None
+            if still and converged and still_since is None:
+                still_since = t_k
+            arrived = still and ((dp_meas < monitor.regulate_tol_m and da_meas < monitor.regulate_tol_rad)
+                                 or (still_since is not None and t_k - still_since >= SETTLED_DWELL_S))
+            if arrived:
+                still_since = None
                 leg += 1
                 leg_t0 = t_k
                 if leg >= len(legs):
@@ -282,19 +316,23 @@ def simulate(
                 T_ref = plan.poses[legs[leg].to_pose].T_base_tool
                 events.append(Event(t_k, "segment", f"{segment_names[leg]} starts"))
                 last_seg = leg
+                step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
+                                     dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
             if t_k - leg_t0 > monitor.regulate_leg_timeout_s:
                 stop = StopInfo(t_k, "regulate_timeout",
                                 f"{segment_names[leg]} not reached within {monitor.regulate_leg_timeout_s:.0f} s", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
-            step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
-                                 dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
             if controller == "rate" and abs(step.det_jb) < monitor.singular_det_jb:
                 stop = StopInfo(t_k, "singularity", f"det(J_b) = {step.det_jb:.2e}: too close to a singularity", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
-            # Ramp the commanded speed at the acceleration limit (the law itself starts at speed).
-            qd_c = np.clip((step.q_next_rad - q_reg) / dt, reg_qd - reg_amax * dt, reg_qd + reg_amax * dt)
+            # Ramp the commanded speed at the acceleration limit (the law itself starts at
+            # speed), scaling the change of all joints by one factor so the motion keeps its
+            # direction (a per-joint clip would bend the tool off its path).
+            dv = (step.q_next_rad - q_reg) / dt - reg_qd
+            worst = float(np.max(np.abs(dv) / (reg_amax * dt)))
+            qd_c = reg_qd + (dv / worst if worst > 1.0 else dv)
             sp = Setpoint(q_reg.copy(), qd_c, (qd_c - reg_qd) / dt, False)
             q_reg = q_reg + qd_c * dt
             reg_qd = qd_c
@@ -302,7 +340,7 @@ def simulate(
         applied = pending.popleft()
         # ---------------------------------------------------------- physics
         tau, sat_cycle, contact = _physics(plant, applied, n_sub, physics_dt_s, sat_run,
-                                           push, push_dir, faults, t_k, rng)
+                                           push, push_dir, faults, t_k, rng, longest_sat)
         if progress is not None and (k & 63) == 0:
             progress(min(1.0, (k + 1) / n_total) if n_total else leg / max(len(legs), 1))
         k += 1
@@ -313,7 +351,7 @@ def simulate(
         plant.clear_external()
         for _ in range(int(round(brake_s / dt))):
             tau, sat_cycle, contact = _physics(plant, hold, n_sub, physics_dt_s, sat_run,
-                                               False, push_dir, faults, k * dt, rng)
+                                               False, push_dir, faults, k * dt, rng, longest_sat)
             k += 1
             record(k, buf.q_ref[-1], buf.T_ref[-1], buf.q_cmd[-1], buf.seg[-1])
     wall = time.perf_counter() - wall0
@@ -346,25 +384,24 @@ def simulate(
     )
 
 
-def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float, rng):  # type: ignore[no-untyped-def]
+def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float, rng, longest_sat):  # type: ignore[no-untyped-def]
     """One control cycle of physics: the servo extrapolates the held setpoint."""
-    push_fn = None
+    push_fn: Callable[[float], F64 | None] | None = None
     if push:
         f_push = faults.push_n * push_dir
         t0, t1 = faults.push_at_s, faults.push_at_s + faults.push_duration_s
-
-        def push_fn(t: float) -> F64 | None:
-            return f_push if t0 <= t < t1 else None
+        push_fn = lambda t: f_push if t0 <= t < t1 else None  # noqa: E731
 
     noise = rng.normal(0.0, faults.noise_rad, (n_sub, 6)) if faults.noise_rad > 0 else None
     info = plant.step_cycle(sp.q_rad, sp.qd_rad_s, sp.qdd_rad_s2, n_sub,
                             extrapolate_accel=sp.extrapolate_accel, sat_run=sat_run,
                             push_force_n=push_fn, encoder_noise_rad=noise)
+    longest_sat[0] = max(longest_sat[0], info.longest_saturation_steps)
     return info.torque_nm, info.saturated, (info.contact_force_n > 0.0, info.contact_force_n, info.contact_point_m)
 
 
 def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run, sat_steps_max,  # type: ignore[no-untyped-def]
-           monitor: Monitor, table_z: float, q_cmd, robot) -> tuple[str | None, str]:
+           monitor: Monitor, table_z: float, q_cmd, robot, longest_sat) -> tuple[str | None, str]:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         return "diverged", "the simulation produced a non-finite state"
     out = (q < lo) | (q > hi)
@@ -377,7 +414,7 @@ def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run
         return "joint_speed_limit", (
             f"joint {j + 1} speed {math.degrees(abs(qd[j])):.0f} deg/s over {100 * monitor.speed_factor:.0f}% of its limit"
         )
-    if np.any(sat_run > sat_steps_max):
+    if longest_sat[0] > sat_steps_max:
         j = int(np.argmax(sat_run))
         return "torque_saturated", (
             f"joint {j + 1} torque saturated for more than {1000 * monitor.torque_saturation_s:.0f} ms"

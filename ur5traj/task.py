@@ -669,8 +669,22 @@ def _derivable(poses: Mapping[str, Any], gesture: Gesture | None) -> list[str]:
     return out + (["gesture"] if gesture is not None else [])
 
 
+# The simulator's physics runs at 1 kHz and the controller runs every whole number of physics
+# steps: the control period must be a multiple of 1 ms, and at least 10 Hz to be a controller.
+PHYSICS_RATE_HZ = 1000.0
+MIN_CONTROL_RATE_HZ = 10.0
+
+
 def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
     """Cross-field rules: required poses, reserved names, table, joint limits, references."""
+    steps = PHYSICS_RATE_HZ / task.control_rate_hz
+    if task.control_rate_hz < MIN_CONTROL_RATE_HZ or abs(steps - round(steps)) > 1e-9:
+        raise TaskError(
+            "control_rate_hz",
+            f"{task.control_rate_hz:g} Hz: the control period must be a whole number of the "
+            f"simulator's 1 ms physics steps, at {MIN_CONTROL_RATE_HZ:g} Hz or more "
+            "(e.g. 125 for a CB3, 500 for an e-Series, 250, 100)",
+        )
     poses = task.poses
     for name in poses:
         if name in DERIVED_POSES:
