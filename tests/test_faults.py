@@ -44,9 +44,11 @@ BRAKE_S = 0.25  # simulate's default brake_s
 
 # Cartesian loops (rate, gradient) close on a measurement `latency_cycles` old. A delayed P loop
 # loses phase margin as pi/2 - K tau and rings; no closed form for the error here, so this is
-# measured: rate 1.9 mm at 3 cycles, 6.1 mm at 8 (gradient 0.1 mm at 3, unstable at 8), and
-# allowed 1 mm per cycle beyond the default one (1.5-2x margin, far below the 50 mm stop).
-LATENCY_M_PER_CYCLE = 1e-3
+# measured: rate 0.28 mm at 3 cycles, 1.6 mm at 8 (gradient 0.1 mm at 3, unstable at 8), and
+# allowed 0.25 mm per cycle beyond the default one (about 1.3-2x margin, far below the 50 mm
+# stop). (Before the rate feedforward went through the reference's Jacobian, rate lost ~0.55 mm
+# per cycle of latency.)
+LATENCY_M_PER_CYCLE = 2.5e-4
 
 PUSH_AT_S = 2.0  # the middle of the first line down (start_hover -> start, 1.86 .. 2.47 s)
 

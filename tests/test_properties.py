@@ -356,12 +356,24 @@ def _check_plan(plan, waypoints) -> None:  # type: ignore[no-untyped-def]
         assert dp <= 1e-12 and da <= 1e-12, name
 
 
+def test_the_demo_region_really_plans():
+    """The properties below accept a typed refusal; in the demo's own region a refusal is a
+    regression, so a grid of it must plan (this keeps those properties from passing vacuously)."""
+    for sx in (-0.75, -0.65, -0.55, -0.45):
+        for sy in (-0.3, 0.0, 0.3):
+            text = TASK_YAML.format(sx=sx, sy=sy, syaw=90.0, tx=sx, ty=0.05 - sy, tyaw=90.0,
+                                    scale=1.0)
+            plan = build_plan(parse_task(text))
+            _check_plan(plan, {"start": (sx, sy, 90.0), "target": (sx, 0.05 - sy, 90.0)})
+
+
 @settings(max_examples=150, deadline=None)
 @given(table_x, table_y, yaw_deg, table_x, table_y, yaw_deg, st.sampled_from([1.0, 0.5]))
 def test_random_place_and_mark_plans_respect_limits_or_fail_typed(
     sx, sy, syaw, tx, ty, tyaw, scale
 ):
-    """The demo's table region (every case plans: the refusal path is the next test's)."""
+    """The demo's table region: most cases plan (test_the_demo_region_really_plans keeps that
+    honest); a typed refusal is accepted."""
     plan = _plan_or_refusal(sx, sy, syaw, tx, ty, tyaw, scale)
     if plan is not None:
         _check_plan(plan, {"start": (sx, sy, syaw), "target": (tx, ty, tyaw)})

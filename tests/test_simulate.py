@@ -57,7 +57,9 @@ def test_gradient_final_errors_and_lag_reported(demo, runs):
     assert run.completed
     assert _final_errors(demo, run).max() <= 5e-4
     d = summarize(demo, run).to_dict()
-    assert d["lag_s"] is not None and d["lag_s"] >= 0.0
+    # the feedforward makes the transpose scheme track without lag (the reports' version lagged
+    # by seconds); a lag of even two control cycles would show here
+    assert d["lag_s"] is not None and d["lag_s"] < 2 * demo.trajectory.dt_s
 
 
 def test_joint_torques_respect_limits(runs):

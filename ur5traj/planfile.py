@@ -21,6 +21,7 @@ from ur5traj.atomicfile import write_bytes_atomic
 from ur5traj.errors import PlanFileError, Ur5TrajError
 from ur5traj.plan import NamedPose, Plan, Segment, Trajectory
 from ur5traj.robot import DHTable, JointLimits, RobotModel, builtin_robot
+from ur5traj.se3 import pose_error
 
 FORMAT = "ur5traj-plan"
 VERSION = 1
@@ -239,9 +240,48 @@ def check_plan(plan: Plan, robot_limits: JointLimits, source: str) -> None:
                 f"trajectory: joint {j + 1} position and velocity disagree at t = {tr.t_s[k]:.3f} s "
                 "(edited by hand?); re-run `ur5traj plan`",
             )
+    _check_structure(plan, source)
+
+
+def _rigid(T: np.ndarray) -> bool:
+    R = T[:3, :3]
+    return (np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12)
+            and np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0.0)
+
+
+def _check_structure(plan: Plan, source: str) -> None:
+    """Segments that tile the trajectory and name known poses; rigid transforms; poses whose
+    joint angles really put the tool at their pose."""
+    from ur5traj.kinematics import fk
+
+    tr = plan.trajectory
+    if not plan.segments:
+        raise PlanFileError(source, "segments: the plan has no segments")
+    prev_end = 0
     for s in plan.segments:
-        if not (0 <= s.i_start <= s.i_end < len(tr)):
-            raise PlanFileError(source, f"segment {s.name!r}: sample range outside the trajectory")
+        where = f"segment {s.name!r}"
+        if s.kind not in ("ptp", "lin"):
+            raise PlanFileError(source, f"{where}: kind {s.kind!r} is neither 'ptp' nor 'lin'")
+        for end in (s.from_pose, s.to_pose):
+            if end not in plan.poses:
+                raise PlanFileError(source, f"{where}: pose {end!r} is not in poses")
+        if s.i_start != prev_end or not (s.i_start <= s.i_end < len(tr)):
+            raise PlanFileError(source, f"{where}: samples {s.i_start}..{s.i_end} do not continue the previous segment within the trajectory")
+        prev_end = s.i_end
+    if prev_end != len(tr) - 1:
+        raise PlanFileError(source, "segments: they end before the trajectory does")
+    for name, T in (("robot.T_flange_tool", plan.robot.T_flange_tool),
+                    ("robot.T_base_link0", plan.robot.T_base_link0)):
+        if not _rigid(T):
+            raise PlanFileError(source, f"{name} is not a rigid transform")
+    for name, pose in plan.poses.items():
+        if not _rigid(pose.T_base_tool):
+            raise PlanFileError(source, f"poses.{name}.T_base_tool is not a rigid transform")
+        dp, da = pose_error(fk(plan.robot, pose.q_rad), pose.T_base_tool)
+        if dp > 1e-6 or da > 1e-6:
+            raise PlanFileError(
+                source, f"poses.{name}: q_rad puts the tool {1000 * dp:.3f} mm / {math.degrees(da):.4f} deg from T_base_tool (edited by hand?)"
+            )
 
 
 def load_plan(path: str | os.PathLike[str]) -> Plan:
