@@ -423,7 +423,7 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
         if not no_record:
             from ur5traj.record import write_run_recording
 
-            write_run_recording(out / "run.rrd", p, run, table_z_m=float(p.task.table_z_m))  # type: ignore[attr-defined]
+            write_run_recording(out / "run.rrd", p, run, table_z_m=float(p.task.table_z_m))
             written.append(str(out / "run.rrd"))
         write_summary_json(out / "summary.json", summary)
         written.append(str(out / "summary.json"))

@@ -13,7 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from typing import TYPE_CHECKING
+
+from ur5traj.errors import UnreachableError
 from ur5traj.robot import JointLimits, RobotModel
+
+if TYPE_CHECKING:
+    from ur5traj.task import Task
 
 F64 = NDArray[np.float64]
 
@@ -73,7 +79,7 @@ class Plan:
     limits the plan was made within (the robot's, after ``speed_scale``); ``task`` is the
     resolved :class:`ur5traj.task.Task`."""
 
-    task: object
+    task: Task
     robot: RobotModel
     limits: JointLimits
     poses: Mapping[str, NamedPose]
@@ -128,16 +134,16 @@ def _uses_lin_from(moves: tuple, name: str) -> str | None:  # type: ignore[type-
 
 
 def _choose_for_line(robot: RobotModel, T: F64, T_next: F64, seed: F64, table_z_m: float,
-                     name: str, nxt: str) -> NamedPose | None:
+                     name: str, nxt: str) -> NamedPose:
     """The branch for ``name`` nearest to ``seed`` on which both it and the pose ``nxt`` that a
-    straight line leads to pass the IK filter; None when there is no such branch."""
+    straight line leads to pass the IK filter. Raises UnreachableError when there is none."""
     from ur5traj.ik import branch_reasons, solve_branches
 
     shifted, here = branch_reasons(robot, solve_branches(robot, T), seed, table_z_m=table_z_m)
     _, there = branch_reasons(robot, solve_branches(robot, T_next), seed, table_z_m=table_z_m)
     ok = [b for b in range(8) if not here[b] and not there[b]]
     if not ok:
-        return None
+        raise UnreachableError(name, tuple((b, here[b] or there[b]) for b in range(8)))
     best = min(ok, key=lambda b: float(np.linalg.norm(shifted[b] - seed)))
     rejected = tuple(
         (b, here[b] or f"the line to {nxt!r} would end on this branch with {there[b]}")
@@ -217,9 +223,10 @@ def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]
             else:
                 T_next = given_T(nxt)
         if T_next is not None:
-            both = _choose_for_line(robot, T, T_next, seed, task.table_z_m, name, nxt)
-            if both is not None:
-                return both
+            try:
+                return _choose_for_line(robot, T, T_next, seed, task.table_z_m, name, str(nxt))
+            except UnreachableError:
+                pass  # no branch serves both: choose for this pose alone, the line then says why
         choice = solve_and_choose(robot, T, seed, table_z_m=task.table_z_m, pose_name=name)
         return NamedPose(name, choice.q, T, choice.branch, choice.rejected)
 

@@ -45,7 +45,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "version": VERSION,
-        "task": plan.task.to_dict(),  # type: ignore[attr-defined]
+        "task": plan.task.to_dict(),
         "robot": {
             "name": r.name,
             "joint_names": list(r.joint_names),

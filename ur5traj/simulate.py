@@ -72,7 +72,9 @@ class Monitor:
     tracking_error_m: float = 0.05
     tracking_error_rad: float = 0.2
     tool_penetration_m: float = 0.005  # tool point below the table by more than this
-    singular_det_jb: float = 1e-4  # |det J_b| under rate control
+    # |det J_b| (m^3: three rows of J_b are m/rad) under rate control; along the demo it stays
+    # 0.08-0.11, and 1e-4 is reached within ~0.1 deg of the wrist singularity.
+    singular_det_jb: float = 1e-4
     # Regulate mode: the seeds' tolerance on position and orientation for reaching a waypoint.
     regulate_tol_m: float = 1e-4
     regulate_tol_rad: float = 1e-3
@@ -163,7 +165,7 @@ def simulate(
     n_sub = _validate(controller, mode, faults, physics_dt_s, dt)
     rng = np.random.default_rng(seed)
     task = plan.task
-    table_z = float(task.table_z_m)  # type: ignore[attr-defined]
+    table_z = float(task.table_z_m)
     plant = Plant(robot, table_z_m=table_z, physics_dt_s=physics_dt_s,
                   payload_kg=faults.payload_kg, torque_scale=faults.torque_scale)
     tr = plan.trajectory
