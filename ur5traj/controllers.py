@@ -41,6 +41,7 @@ class Reference(NamedTuple):
     T_base_tool: F64  # (4, 4)
     body_twist: F64  # (6,) [v; w] in the tool frame: log(T_k^-1 T_k+1) / dt over the next cycle
     qd_step_rad_s: F64  # (6,) mean joint velocity over the next cycle, (q_k+1 - q_k) / dt
+    qd_twist_rad_s: F64  # (6,) body_twist through the reference's own Jacobian, J_b(q)^+ V
 
 
 class Setpoint(NamedTuple):
@@ -62,10 +63,17 @@ class Controller(Protocol):
 
 
 def dls_solve(J: F64, v: F64, damping: float) -> F64:
-    """Damped least squares ``J^T (J J^T + damping^2 I)^-1 v``."""
-    A = J @ J.T
-    A[np.diag_indices_from(A)] += damping * damping
-    return J.T @ np.linalg.solve(A, v)
+    """Damped least squares ``J^T (J J^T + damping^2 I)^-1 v``; batched over leading axes
+    ((..., 6, 6), (..., 6))."""
+    Jt = np.swapaxes(J, -1, -2)
+    A = J @ Jt + (damping * damping) * np.eye(J.shape[-2])
+    return np.einsum("...ij,...j->...i", Jt, np.linalg.solve(A, v[..., None])[..., 0])
+
+
+def twist_feedforward(robot: RobotModel, q_ref_rad: F64, body_twist: F64, damping: float = 1e-3) -> F64:
+    """``J_b(q_ref)^+ V_ref`` for a whole reference at once (N, 6): the joint velocity that the
+    reference body twist asks for in the configuration it belongs to."""
+    return dls_solve(jacobian_body(robot, q_ref_rad), body_twist, damping)
 
 
 @dataclass
@@ -125,8 +133,7 @@ class ResolvedRate(_Cartesian):
         # Feedforward: the reference twist through the Jacobian of the configuration it belongs
         # to (the setpoint is executed there, latency cycles ahead of the measurement); the
         # error twist through the Jacobian of the measured configuration.
-        qd = dls_solve(jacobian_body(self.robot, ref.q_rad), ref.body_twist, self.damping)
-        qd = qd + dls_solve(Jb, self.gain_per_s * xi, self.damping)
+        qd = ref.qd_twist_rad_s + dls_solve(Jb, self.gain_per_s * xi, self.damping)
         # Joint centring in the Jacobian's (damped) nullspace: empty for a 6-D task away from a
         # singularity, it keeps the elbow and wrist from wandering near one.
         lo, hi = self.robot.limits.position_rad[:, 0], self.robot.limits.position_rad[:, 1]

@@ -26,6 +26,7 @@ from ur5traj.controllers import (
     Setpoint,
     make_controller,
     regulate_step,
+    twist_feedforward,
 )
 from ur5traj.errors import Ur5TrajError
 from ur5traj.kinematics import fk
@@ -186,6 +187,8 @@ def simulate(
             V_ref_all[:-1] = se3.se3_log(se3.inv_T(T_ref_all[:-1]) @ T_ref_all[1:]) / dt
         qd_step_all = np.zeros((len(tr), 6))
         qd_step_all[:-1] = np.diff(tr.q_rad, axis=0) / dt
+        qd_twist_all = (twist_feedforward(robot, tr.q_rad, V_ref_all)
+                        if controller == "rate" else np.zeros((len(tr), 6)))
         n_ref = len(tr)
         n_total = n_ref + int(round(settle_s / dt))
         seg_of = np.zeros(n_ref, dtype=np.int64)
@@ -282,10 +285,10 @@ def simulate(
         if mode == "track":
             j = min(k + faults.latency_cycles, n_ref - 1)
             ref = Reference(tr.q_rad[j], tr.qd_rad_s[j], tr.qdd_rad_s2[j], T_ref_all[j],
-                            V_ref_all[j], qd_step_all[j])
+                            V_ref_all[j], qd_step_all[j], qd_twist_all[j])
             if k + faults.latency_cycles >= n_ref:  # after the plan: hold its end at rest
                 z = np.zeros(6)
-                ref = Reference(tr.q_rad[-1], z, z, T_ref_all[-1], z, z)
+                ref = Reference(tr.q_rad[-1], z, z, T_ref_all[-1], z, z, z)
             if controller == "pd":
                 sp = ctrl.command(ref, q_meas, dt)
             else:

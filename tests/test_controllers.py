@@ -1,0 +1,84 @@
+"""Controller laws checked kinematically (no physics): the error they correct, the limits they keep."""
+
+import numpy as np
+
+from ur5traj import se3
+from ur5traj.controllers import (
+    JacobianTranspose,
+    Reference,
+    ResolvedRate,
+    dls_solve,
+    regulate_step,
+    twist_feedforward,
+)
+from ur5traj.kinematics import fk, jacobian_body
+from ur5traj.robot import UR5
+
+PEN = UR5.with_tool(se3.make_T(np.eye(3), [0, 0, 0.10]))
+Q = np.radians([10, -70, 95, -115, -90, 10])
+
+
+def _ref(q, qd=np.zeros(6), twist=np.zeros(6)):
+    z = np.zeros(6)
+    return Reference(q, qd, z, fk(PEN, q), twist, qd, twist_feedforward(PEN, q[None], twist[None])[0])
+
+
+def test_dls_is_the_inverse_when_well_conditioned(rng):
+    J = jacobian_body(PEN, Q)
+    v = rng.normal(size=6)
+    assert np.allclose(dls_solve(J, v, 1e-9), np.linalg.solve(J, v), atol=1e-9)
+    batch = dls_solve(np.stack([J, J]), np.stack([v, 2 * v]), 1e-9)
+    assert np.allclose(batch[1], 2 * np.linalg.solve(J, v), atol=1e-9)
+
+
+def test_feedforward_reproduces_the_reference_twist(rng):
+    qd = rng.normal(size=6) * 0.3
+    V = jacobian_body(PEN, Q) @ qd
+    # exact up to the damping's bias, (1e-3)^2 over the smallest singular value squared
+    assert np.allclose(twist_feedforward(PEN, Q[None], V[None])[0], qd, atol=2e-5)
+
+
+def test_rate_and_gradient_move_against_the_error():
+    """Measured 2 mm off in base x: the commanded joint velocity moves the tool back toward
+    the reference (its tool-point velocity has a negative x component), for both laws."""
+    for ctrl in (ResolvedRate(PEN), JacobianTranspose(PEN)):
+        ctrl.reset(Q)
+        T_off = fk(PEN, Q)
+        T_off[0, 3] += 0.002
+        from ur5traj import ik
+
+        q_meas = ik.solve_numeric(PEN, T_off, Q).q
+        sp = ctrl.command(_ref(Q), q_meas, 0.008)
+        J = jacobian_body(PEN, q_meas)
+        v_tool_base = fk(PEN, q_meas)[:3, :3] @ (J @ sp.qd_rad_s)[:3]
+        assert v_tool_base[0] < -0.5 * ctrl.gain_per_s * 0.002 * (0.3 if ctrl.name == "gradient" else 1)
+        assert abs(v_tool_base[1]) < abs(v_tool_base[0]) and abs(v_tool_base[2]) < abs(v_tool_base[0])
+
+
+def test_rate_with_no_error_follows_the_feedforward(rng):
+    qd = rng.normal(size=6) * 0.2
+    V = jacobian_body(PEN, Q) @ qd
+    ctrl = ResolvedRate(PEN, centring_gain_per_s=0.0)
+    ctrl.reset(Q)
+    sp = ctrl.command(_ref(Q, qd, V), Q, 0.008)
+    assert np.allclose(sp.qd_rad_s, qd, atol=2e-5)
+    assert np.array_equal(sp.q_rad, Q)
+    sp2 = ctrl.command(_ref(Q, qd, V), Q, 0.008)
+    assert np.allclose(sp2.q_rad, Q + 0.008 * sp.qd_rad_s)  # the setpoint integrates
+
+
+def test_regulate_converges_within_its_speed_and_accel_caps():
+    T_goal = fk(PEN, Q + np.array([0.3, -0.2, 0.25, 0.1, 0.2, -0.3]))
+    vmax = np.full(6, 1.0)
+    amax = np.full(6, 5.0)
+    for scheme, gain, steps in (("rate", 5.0, 2000), ("gradient", 20.0, 40000)):
+        q = Q.copy()
+        for _ in range(steps):
+            st = regulate_step(PEN, q, T_goal, scheme=scheme, gain_per_s=gain, dt_s=0.008,
+                               max_speed_rad_s=vmax, max_accel_rad_s2=amax)
+            assert np.all(np.abs(st.q_next_rad - q) <= vmax * 0.008 + 1e-12)
+            q = st.q_next_rad
+            if st.position_error_m < 1e-4 and st.orientation_error_rad < 1e-3:
+                break
+        dp, da = se3.pose_error(fk(PEN, q), T_goal)
+        assert dp < 1e-4 and da < 1e-3, scheme
