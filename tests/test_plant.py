@@ -329,7 +329,10 @@ def test_marker_presses_on_table() -> None:
     _hold(plant, q, 300)
     contact = plant.marker_contact()
     assert contact.in_contact
-    assert 1.0 < contact.force_n < 10.0  # a few N for a 1 mm press (documented ~3.8 N)
+    # a stiff table: the servo (~60-70 N/mm at the tool) pushes the commanded 1 mm, the tip
+    # itself sinks in by micrometres only
+    assert 30.0 < contact.force_n < 120.0
+    assert contact.point_m[2] > -1e-4
     assert np.linalg.norm(contact.point_m[:2] - [-0.45, -0.2]) < 0.005
     assert abs(contact.point_m[2]) < 0.002
     assert plant.robot_table_contact() is None

@@ -21,8 +21,8 @@ Model layout (classic DH, exact):
   ``link6`` (position and orientation).
 - The marker: a sphere ``marker_tip`` of radius r centred at ``T_flange_tool @ [0, 0, -r + p]``,
   i.e. r - p behind the tool point along the tool z axis (the pen's approach direction), so that
-  the sphere's surface stands ``p = MARKER_PROTRUSION_M`` (0.5 mm) beyond the tool point: "tool
-  point at the table height" means the felt tip is pressed in by 0.5 mm, as a real marker's
+  the sphere's surface stands ``p = MARKER_PROTRUSION_M`` (0.1 mm) beyond the tool point: "tool
+  point at the table height" means the felt tip is pressed by 0.1 mm, as a real marker's
   compliance lets it. A visual-and-collision shaft ``marker_shaft`` (radius r/2) runs from the
   flange to the sphere centre when the tool offset is non-zero; its end stays clear of the table
   while the tip is pressed in by less than r/2 (2 mm by default).
@@ -66,23 +66,19 @@ ARMATURE_KG_M2: tuple[float, ...] = (0.1, 0.1, 0.1, 0.03, 0.03, 0.03)
 # compensate it, so it shows up as a small velocity-dependent tracking error.
 DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 
-# Marker tip / table contact (explicit <pair>), tuned so that a pen pressed 1 mm into the table
-# pushes back with a few N, like a felt-tip marker on paper. MuJoCo's soft contact is a
-# spring-damper in acceleration units, turned into a force through its approximation of the
-# contact's inverse inertia, which comes from the bodies' inverse weights at qpos0
-# (body_invweight0): the force per mm therefore does not depend on the arm's posture, but it
-# does on the robot's inertials. With timeconst 0.3 s, dampratio 1 and a constant impedance
-# d = 0.5 (solimp 0.5 0.5) the UR5 model gives about 4-5 N per mm of penetration (measured with
-# the servo commanding the tool point 1 mm below the table: the tip sits 0.94 mm in and pushes
-# 3.8 N, 4.1 N/mm at four places across the table; 2 mm below: 1.86 mm in, 8.9 N). The large
-# timeconst is what makes it this soft; the servo (~60 N/mm at the tool in that posture)
-# dominates the motion, the contact only sets the pressing force.
-MARKER_SOLREF: tuple[float, float] = (0.3, 1.0)
-MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.5, 0.5, 0.001, 0.5, 2.0)
+# Marker tip / table contact (explicit <pair>): a stiff table. timeconst 10 ms (10 physics steps,
+# well above MuJoCo's 2-step minimum), critically damped, MuJoCo's default impedance. The tip
+# then barely sinks in (micrometres) and the pressing force is what the position-controlled
+# arm pushes with: the servo's stiffness at the tool times how far below the table it is
+# commanded (measured: commanded 1 mm below the table, ~67 N, the servo being ~60-70 N/mm at
+# the tool there), as on a real robot pressing a rigid tip on a table. (A soft 0.3 s timeconst
+# was tried first: it gave forces that depended on the servo's acceleration, not the press.)
+MARKER_SOLREF: tuple[float, float] = (0.01, 1.0)
+MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
 # The felt tip stands this far proud of the nominal tool point (a marker's compliance, our
-# choice): a tool point brought exactly to the table presses the tip in by this much, about
-# 2 N with the contact above, so a plan that ends the line on the table really marks.
-MARKER_PROTRUSION_M = 0.0005
+# choice): a tool point brought exactly to the table presses the tip in by this much, a few N
+# through the servo's stiffness (peak ~9 N on the demo), so a line that ends on the table marks.
+MARKER_PROTRUSION_M = 0.0001
 
 # Joint brakes while protective-stopped: viscous drag this strong stops a UR5 joint within a
 # few ms (our model of the spring-applied brakes, not a UR number).
