@@ -160,14 +160,22 @@ class JacobianTranspose(_Cartesian):
         return self._integrate(qd, ref, dt_s)
 
 
-def make_controller(name: str, robot: RobotModel, gain_per_s: float | None = None) -> Controller:
+# The Cartesian gains' defaults (ResolvedRate 20/s, JacobianTranspose 40/s) are tuned at the
+# CB3's 8 ms control period; at slower rates they are scaled down to keep K dt (the fraction of
+# the error corrected per cycle, which sets the discrete loop's stability) the same.
+TUNED_PERIOD_S = 0.008
+
+
+def make_controller(name: str, robot: RobotModel, gain_per_s: float | None = None,
+                    dt_s: float = TUNED_PERIOD_S) -> Controller:
     """``pd``, ``rate`` or ``gradient``; ``gain_per_s`` overrides the Cartesian gain."""
     if name == "pd":
         return JointPD()
+    scale = min(1.0, TUNED_PERIOD_S / dt_s)
     if name == "rate":
-        return ResolvedRate(robot) if gain_per_s is None else ResolvedRate(robot, gain_per_s)
+        return ResolvedRate(robot, gain_per_s if gain_per_s is not None else 20.0 * scale)
     if name == "gradient":
-        return JacobianTranspose(robot) if gain_per_s is None else JacobianTranspose(robot, gain_per_s)
+        return JacobianTranspose(robot, gain_per_s if gain_per_s is not None else 40.0 * scale)
     raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
 
 

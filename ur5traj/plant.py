@@ -403,6 +403,7 @@ class CycleInfo(NamedTuple):
     torque_request_nm: F64  # (6,) the servo's torque before clipping, last step
     longest_saturation_steps: int  # longest run of consecutive saturated steps of any joint
     # seen during the cycle (including the run carried in from earlier cycles)
+    longest_saturation_joint: int  # the joint (0-based) of that run
 
 
 _NAN3 = np.full(3, np.nan)
@@ -602,7 +603,8 @@ class Plant:
         force_max = 0.0
         point = _NAN3
         a_half = 0.5 * qdd_cmd if extrapolate_accel else None
-        longest = int(sat_run.max())
+        longest_joint = int(np.argmax(sat_run))
+        longest = int(sat_run[longest_joint])
         q_c = np.empty(6)
         qd_c = np.empty(6)
         request = np.empty(6)
@@ -657,7 +659,9 @@ class Plant:
                 sat_cycle |= sat
                 sat_run += sat
                 sat_run[~sat] = 0
-                longest = max(longest, int(sat_run.max()))
+                j_run = int(np.argmax(sat_run))
+                if sat_run[j_run] > longest:
+                    longest, longest_joint = int(sat_run[j_run]), j_run
             else:
                 sat_run[:] = 0
             if d.ncon:
@@ -665,7 +669,7 @@ class Plant:
                 if c.in_contact and c.force_n >= force_max:
                     force_max, point = c.force_n, c.point_m
         self._kinematics_stale = True
-        return CycleInfo(applied, sat_cycle, force_max, point, request.copy(), longest)
+        return CycleInfo(applied, sat_cycle, force_max, point, request.copy(), longest, longest_joint)
 
     def brake(self) -> None:
         """Protective stop: the servo holds the current position at zero velocity (no inertia

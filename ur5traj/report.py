@@ -332,7 +332,7 @@ def summarize(
         max_tool_error_m=float(np.max(tool_err)),
         peak_torque_ratio=float(np.max(ratio)),
         peak_torque_ratio_per_joint=tuple(float(x) for x in np.max(ratio, axis=0)),
-        lag_s=estimate_lag_s(run),
+        lag_s=estimate_lag_s(run) if run.mode != "regulate" else None,  # no timed reference
         segments=tuple(segments),
         marks=_marks(plan, run, groups, mark_poses),
     )

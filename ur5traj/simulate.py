@@ -171,7 +171,7 @@ def simulate(
                   payload_kg=faults.payload_kg, torque_scale=faults.torque_scale)
     tr = plan.trajectory
     plant.reset(tr.q_rad[0])
-    ctrl = make_controller(controller, robot, gain_per_s)
+    ctrl = make_controller(controller, robot, gain_per_s, tr.dt_s)
     ctrl.reset(tr.q_rad[0])
     limits = robot.limits  # the robot's own limits (the plan's may be scaled down)
     lo, hi = limits.position_rad[:, 0], limits.position_rad[:, 1]
@@ -204,7 +204,7 @@ def simulate(
     stop: StopInfo | None = None
     interrupted = False
     sat_run = np.zeros(6, dtype=np.int64)
-    longest_sat = [0]  # longest run of saturated physics steps seen so far (any joint)
+    longest_sat = [0, 0]  # longest run of saturated physics steps seen so far, and its joint
     pending: deque[Setpoint] = deque()
     hold = Setpoint(tr.q_rad[0].copy(), np.zeros(6), np.zeros(6))
     for _ in range(faults.latency_cycles):
@@ -224,6 +224,8 @@ def simulate(
     reg_vmax = plan.limits.velocity_rad_s * REGULATE_SPEED_FRACTION
     reg_amax = plan.limits.acceleration_rad_s2
     reg_gain = gain_per_s if gain_per_s is not None else REGULATE_GAIN_PER_S.get(controller, 1.0)
+    # The regulator's speed cap scales with the acceleration limit, i.e. with speed_scale^2.
+    leg_timeout_s = monitor.regulate_leg_timeout_s / max(float(task.speed_scale), 0.05) ** 2
 
     k = 0
     tau = np.zeros(6)
@@ -304,7 +306,9 @@ def simulate(
             # arm has stayed still for SETTLED_DWELL_S: what the arm then really reached is
             # measured and reported, not waited for (a payload's sag would stall it forever).
             dp_meas, da_meas = se3.pose_error(buf.T[-1], T_ref)
-            still = float(np.max(np.abs(qd_true))) < SETTLED_RAD_S
+            # "still" is judged on the regulator's own commanded speed: the measured speed
+            # jitters with encoder noise and would never settle under a threshold
+            still = float(np.max(np.abs(reg_qd))) < SETTLED_RAD_S
             converged = (step.position_error_m < monitor.regulate_tol_m
                          and step.orientation_error_rad < monitor.regulate_tol_rad)
             still_since = still_since if (still and converged) else None
@@ -323,9 +327,9 @@ def simulate(
                 last_seg = leg
                 step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
                                      dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
-            if t_k - leg_t0 > monitor.regulate_leg_timeout_s:
+            if t_k - leg_t0 > leg_timeout_s:
                 stop = StopInfo(t_k, "regulate_timeout",
-                                f"{segment_names[leg]} not reached within {monitor.regulate_leg_timeout_s:.0f} s", q_true)
+                                f"{segment_names[leg]} not reached within {leg_timeout_s:.0f} s", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
             if controller == "rate" and abs(step.det_jb) < monitor.singular_det_jb:
@@ -401,7 +405,8 @@ def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, pus
     info = plant.step_cycle(sp.q_rad, sp.qd_rad_s, sp.qdd_rad_s2, n_sub,
                             extrapolate_accel=sp.extrapolate_accel, sat_run=sat_run,
                             push_force_n=push_fn, encoder_noise_rad=noise)
-    longest_sat[0] = max(longest_sat[0], info.longest_saturation_steps)
+    if info.longest_saturation_steps > longest_sat[0]:
+        longest_sat[0], longest_sat[1] = info.longest_saturation_steps, info.longest_saturation_joint
     return info.torque_nm, info.saturated, (info.contact_force_n > 0.0, info.contact_force_n, info.contact_point_m)
 
 
@@ -420,7 +425,7 @@ def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run
             f"joint {j + 1} speed {math.degrees(abs(qd[j])):.0f} deg/s over {100 * monitor.speed_factor:.0f}% of its limit"
         )
     if longest_sat[0] > sat_steps_max:
-        j = int(np.argmax(sat_run))
+        j = int(longest_sat[1])
         return "torque_saturated", (
             f"joint {j + 1} torque saturated for more than {1000 * monitor.torque_saturation_s:.0f} ms"
         )

@@ -670,9 +670,10 @@ def _derivable(poses: Mapping[str, Any], gesture: Gesture | None) -> list[str]:
 
 
 # The simulator's physics runs at 1 kHz and the controller runs every whole number of physics
-# steps: the control period must be a multiple of 1 ms, and at least 10 Hz to be a controller.
+# steps: the control period must be a multiple of 1 ms. Below 50 Hz the plan's samples are too
+# coarse for its jerk-limited moves (at 10 Hz even PD tracks only to ~7 mm).
 PHYSICS_RATE_HZ = 1000.0
-MIN_CONTROL_RATE_HZ = 10.0
+MIN_CONTROL_RATE_HZ = 50.0
 
 
 def _check(task: Task, pose_keys: Mapping[str, str]) -> None:
