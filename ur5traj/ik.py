@@ -21,7 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 from ur5traj import se3
 from ur5traj.errors import UnreachableError, UnsupportedRobotError
 from ur5traj.kinematics import fk, fk_and_jacobian_base, fk_frames, jacobian_base
-from ur5traj.robot import DHTable, RobotModel
+from ur5traj.robot import (
+    MARKER_PROTRUSION_M,
+    MARKER_SHAFT_RADIUS_M,
+    MARKER_TIP_RADIUS_M,
+    DHTable,
+    RobotModel,
+)
 
 F64 = NDArray[np.float64]
 
@@ -606,6 +612,13 @@ def branch_reasons(
         z0 = F[:, 2, :3] @ np.asarray(c.p0_m) + F[:, 2, 3]
         z1 = F[:, 2, :3] @ np.asarray(c.p1_m) + F[:, 2, 3]
         capsule_low[:, i] = np.minimum(z0, z1) - c.radius_m
+    # The marker's shaft, from the flange to the centre of its tip sphere (the tip itself is
+    # meant to touch): a tilted pen can lay it on the table.
+    T_ft = robot.T_flange_tool
+    has_shaft = float(np.linalg.norm(T_ft[:3, 3])) > 1e-9
+    tip_centre = T_ft @ np.array([0.0, 0.0, MARKER_PROTRUSION_M - MARKER_TIP_RADIUS_M, 1.0])
+    F6 = frames[:, 6]
+    shaft_low = np.minimum(F6[:, 2, 3], F6[:, 2, :] @ tip_centre) - MARKER_SHAFT_RADIUS_M
     reasons: list[str] = []
     for b in range(cand.shape[0]):
         if not finite[b]:
@@ -625,6 +638,12 @@ def branch_reasons(
             reasons.append(
                 f"joint 4 at {math.degrees(q4):.1f} deg is outside +-{math.degrees(q4_limit_rad):.0f}"
                 " deg (the wrist would hit the upper arm)"
+            )
+            continue
+        if has_shaft and shaft_low[b] < table_z_m:
+            reasons.append(
+                f"the marker's shaft {1000 * (table_z_m - shaft_low[b]):.1f} mm into the table"
+                " (the pen is tilted too far for its tip to reach)"
             )
             continue
         hit = capsule_low[b] < table_z_m

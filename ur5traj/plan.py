@@ -164,21 +164,28 @@ def _branch_of(robot: RobotModel, q: F64, fallback: int) -> int:
     return int(np.argmin(d))
 
 
-def _check_line_configurations(robot: RobotModel, q_line: F64, table_z_m: float, segment: str) -> None:
-    """Every configuration a straight line passes through passes the IK filter (joint 4 rule,
-    clearance above the table); raises PlanningError naming where it does not."""
+def _check_configurations(robot: RobotModel, q_seg: F64, t0_s: float, dt_s: float,
+                          table_z_m: float, segment: str, kind: str) -> None:
+    """Every configuration a segment passes through passes the IK filter (joint 4 rule, links,
+    marker shaft and joint origins clear of the table): a joint move can sweep the arm through
+    the table even between two good waypoints. Checked every 4th sample and at the end;
+    raises PlanningError naming the segment and the time."""
     from ur5traj.errors import PlanningError
     from ur5traj.ik import branch_reasons
 
-    idx = np.unique(np.append(np.arange(0, len(q_line), 4), len(q_line) - 1))
-    _, reasons = branch_reasons(robot, q_line[idx], q_line[idx[0]], table_z_m=table_z_m)
+    idx = np.unique(np.append(np.arange(0, len(q_seg), 4), len(q_seg) - 1))
+    # The waypoint filter's 50 mm margin on joint origins is a choice for where to stop; along
+    # the way only real contact counts (the link capsules, the shaft and the tip themselves).
+    _, reasons = branch_reasons(robot, q_seg[idx], q_seg[idx[0]], table_z_m=table_z_m,
+                                joint_margin_m=0.0)
     for k, why in zip(idx, reasons):
         if why:
-            frac = k / max(len(q_line) - 1, 1)
+            what = "straight line" if kind == "lin" else "joint move"
             raise PlanningError(
                 segment,
-                f"the straight line reaches a configuration the IK filter rejects at "
-                f"{100 * frac:.0f}% ({why}); change the pose's orientation or position",
+                f"the {what} passes through a configuration the IK filter rejects at "
+                f"t = {t0_s + k * dt_s:.3f} s ({why}); move or reorient its waypoints"
+                + ("" if kind == "lin" else ", or add a waypoint above the table between them"),
             )
 
 
@@ -282,8 +289,8 @@ def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
         i1 = i0 + n - 1
         t1 = t0 + float(s.t_s[-1])
         branch = target.branch
+        _check_configurations(robot, s.q_rad, t0, dt, task.table_z_m, m.name, m.kind)
         if m.kind == "lin":
-            _check_line_configurations(robot, s.q_rad, task.table_z_m, m.name)
             branch = _branch_of(robot, s.q_rad[-1], target.branch)
         if m.to_pose not in arrived:
             # The pose is where the arm really gets to (a line may end on another, equally

@@ -47,7 +47,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ur5traj.errors import Ur5TrajError
-from ur5traj.robot import RobotModel
+from ur5traj.robot import (
+    MARKER_PROTRUSION_M,
+    MARKER_SHAFT_RADIUS_M,
+    MARKER_TIP_RADIUS_M,
+    RobotModel,
+)
 
 F64 = NDArray[np.float64]
 
@@ -75,10 +80,9 @@ DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 # was tried first: it gave forces that depended on the servo's acceleration, not the press.)
 MARKER_SOLREF: tuple[float, float] = (0.01, 1.0)
 MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
-# The felt tip stands this far proud of the nominal tool point (a marker's compliance, our
-# choice): a tool point brought exactly to the table presses the tip in by this much, a few N
-# through the servo's stiffness (peak ~9 N on the demo), so a line that ends on the table marks.
-MARKER_PROTRUSION_M = 0.0001
+# robot.MARKER_PROTRUSION_M: a tool point brought exactly to the table presses the tip in by
+# that much, a few N through the servo's stiffness (peak ~9 N on the demo), so a line that ends
+# on the table marks.
 
 # Joint brakes while protective-stopped: viscous drag this strong stops a UR5 joint within a
 # few ms (our model of the spring-applied brakes, not a UR number).
@@ -147,7 +151,7 @@ def build_mjcf(
     *,
     table_z_m: float,
     physics_dt_s: float = 0.001,
-    marker_radius_m: float = 0.004,
+    marker_radius_m: float = MARKER_TIP_RADIUS_M,
     payload_kg: float = 0.0,
 ) -> str:
     """MJCF text of the arm, the marker and the table (see the module docstring for the layout).
@@ -233,7 +237,7 @@ def build_mjcf(
     if np.linalg.norm(tip_centre) > 1e-6 and np.linalg.norm(T_ft[:3, 3]) > 1e-9:
         add(
             f'{ind}<geom name="marker_shaft" type="capsule" fromto="0 0 0 {_vec(tip_centre)}"'
-            f' size="{_f(0.5 * r)}" contype="{_LINK_CONTYPE}" conaffinity="0" group="2"'
+            f' size="{_f(MARKER_SHAFT_RADIUS_M * r / MARKER_TIP_RADIUS_M)}" contype="{_LINK_CONTYPE}" conaffinity="0" group="2"'
             ' rgba="0.2 0.2 0.8 1"/>'
         )
     add(
@@ -442,7 +446,7 @@ class Plant:
         gains: ServoGains | None = None,
         payload_kg: float = 0.0,
         torque_scale: float = 1.0,
-        marker_radius_m: float = 0.004,
+        marker_radius_m: float = MARKER_TIP_RADIUS_M,
     ) -> None:
         if not (np.isfinite(physics_dt_s) and physics_dt_s > 0.0):
             raise PlantConfigError("physics_dt_s", physics_dt_s, "must be > 0")

@@ -217,6 +217,14 @@ def _ur5() -> RobotModel:
 
 UR5: RobotModel = _ur5()
 
+# The marker held at the tool point (a felt-tip pen; our model, not a UR part): a tip sphere of
+# this radius whose surface stands MARKER_PROTRUSION_M proud of the tool point (the pen's
+# compliance), on a shaft of half that radius from the flange. The MuJoCo model, the IK filter
+# and the recordings all use these.
+MARKER_TIP_RADIUS_M = 0.004
+MARKER_SHAFT_RADIUS_M = 0.5 * MARKER_TIP_RADIUS_M
+MARKER_PROTRUSION_M = 0.0001
+
 BUILTIN_ROBOTS: dict[str, RobotModel] = {"ur5": UR5}
 
 
