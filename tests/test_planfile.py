@@ -93,3 +93,18 @@ def test_refuses_inconsistent_structure(plan, tmp_path, edit, fragment):
     edit(d)
     with pytest.raises(PlanFileError, match=fragment.replace("(", r"\(").replace("[", r"\[")):
         load_plan(_write(tmp_path, d))
+
+
+def test_refuses_trajectory_not_tied_to_its_poses(plan, tmp_path):
+    d = plan_to_dict(plan)
+    d["poses"]["start"], d["poses"]["target"] = d["poses"]["target"], d["poses"]["start"]
+    with pytest.raises(PlanFileError, match="from pose 'start'"):
+        load_plan(_write(tmp_path, d))
+    d = plan_to_dict(plan)
+    d["robot"]["limits"]["position_rad"][0] = [-100.0, 100.0]
+    with pytest.raises(PlanFileError, match="position range is wider"):
+        load_plan(_write(tmp_path, d))
+    d = plan_to_dict(plan)
+    d["task"]["hover_m"] = -1.0
+    with pytest.raises(PlanFileError, match=r"plan.json: task.hover_m"):
+        load_plan(_write(tmp_path, d))

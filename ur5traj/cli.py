@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from typing import Any
 
@@ -124,6 +123,7 @@ def fk(joints_deg: tuple[float, ...], tool_xyz_m: tuple[float, float, float], as
     from ur5traj.kinematics import fk as forward
 
     _check_finite("--joints-deg", joints_deg)
+    _check_finite("--tool-xyz-m", tool_xyz_m)
     robot = _robot_with_tool(tool_xyz_m)
     q = np.radians(np.array(joints_deg))
     T = forward(robot, q)
@@ -178,7 +178,9 @@ def ik(
     from ur5traj import ik as ik_mod
     from ur5traj import se3
 
-    for name, vals in (("--xyz-m", xyz_m), ("--rpy-deg", rpy_deg), ("--near-deg", near_deg)):
+    for name, vals in (("--xyz-m", xyz_m), ("--rpy-deg", rpy_deg), ("--near-deg", near_deg),
+                       ("--tool-xyz-m", tool_xyz_m),
+                       ("--table-z-m", () if table_z_m is None else (table_z_m,))):
         _check_finite(name, vals)
     robot = _robot_with_tool(tool_xyz_m)
     T = se3.make_T(se3.rpy_to_R(np.radians(rpy_deg)), np.array(xyz_m))
@@ -238,8 +240,12 @@ def _prepare_out(out_dir: str, names: list[str]) -> Any:
         if (out / n).is_dir():
             raise _OutputError(f"{out / n}: is a directory; remove it or choose another -o")
     out.mkdir(parents=True, exist_ok=True)
-    if not os.access(out, os.W_OK):
-        raise _OutputError(f"-o {out_dir}: not writable")
+    # Really try (os.access says yes to root on read-only file systems like /sys).
+    from ur5traj.atomicfile import write_bytes_atomic
+
+    probe = out / ".ur5traj-write-test"
+    write_bytes_atomic(probe, b"")
+    probe.unlink()
     return out
 
 
@@ -397,6 +403,9 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
     if gain_per_s is not None and not (math.isfinite(gain_per_s) and gain_per_s > 0):
         raise click.BadParameter("must be a positive number", param_hint="--gain")
     p = load_plan(plan_file)
+    if push_n > 0 and not 0.0 <= push_at_s < p.duration_s:
+        raise click.BadParameter(f"must be within the plan's 0 .. {p.duration_s:.3f} s",
+                                 param_hint="--push-at-s")
     faults = Faults(noise_rad=noise_rad, latency_cycles=latency_cycles, payload_kg=payload_kg,
                     torque_scale=torque_scale, push_n=push_n, push_at_s=push_at_s)
     check_config(p, controller=controller, mode=mode, faults=faults)

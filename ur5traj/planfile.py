@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ur5traj.atomicfile import write_bytes_atomic
-from ur5traj.errors import PlanFileError, Ur5TrajError
+from ur5traj.errors import PlanFileError, TaskError, Ur5TrajError
 from ur5traj.plan import NamedPose, Plan, Segment, Trajectory
 from ur5traj.robot import DHTable, JointLimits, RobotModel, builtin_robot
 from ur5traj.se3 import pose_error
@@ -127,7 +127,10 @@ def plan_from_dict(d: Any, source: str = "plan.json") -> Plan:
             source, f"plan version {d.get('version')!r} is not supported (this tool reads {VERSION}); re-run `ur5traj plan`"
         )
     try:
-        task = task_from_dict(d["task"], source=f"{source}: task")
+        try:
+            task = task_from_dict(d["task"])
+        except TaskError as err:
+            raise PlanFileError(source, f"task.{err.path}: {err.message}" if err.path else f"task: {err.message}") from None
         rd = d["robot"]
         base = builtin_robot(rd["name"])
         dh = DHTable(
@@ -192,6 +195,11 @@ def plan_from_dict(d: Any, source: str = "plan.json") -> Plan:
 def check_plan(plan: Plan, robot_limits: JointLimits, source: str) -> None:
     """Refuse a plan whose limits exceed the robot's or whose trajectory breaks its limits."""
     lim = plan.limits
+    wider = (lim.position_rad[:, 0] < robot_limits.position_rad[:, 0] - 1e-9) | (
+        lim.position_rad[:, 1] > robot_limits.position_rad[:, 1] + 1e-9)
+    if np.any(wider):
+        j = int(np.flatnonzero(wider)[0])
+        raise PlanFileError(source, f"robot.limits: joint {j + 1} position range is wider than the {plan.robot.name}'s")
     for kind, mine, theirs in (
         ("velocity", lim.velocity_rad_s, robot_limits.velocity_rad_s),
         ("acceleration", lim.acceleration_rad_s2, robot_limits.acceleration_rad_s2),
@@ -282,6 +290,20 @@ def _check_structure(plan: Plan, source: str) -> None:
             raise PlanFileError(
                 source, f"poses.{name}: q_rad puts the tool {1000 * dp:.3f} mm / {math.degrees(da):.4f} deg from T_base_tool (edited by hand?)"
             )
+    T_samples = fk(plan.robot, tr.q_rad[[i for s in plan.segments for i in (s.i_start, s.i_end)]])
+    for n, s in enumerate(plan.segments):
+        where = f"segment {s.name!r}"
+        if abs(tr.t_s[s.i_start] - s.t_start_s) > 1e-9 or abs(tr.t_s[s.i_end] - s.t_end_s) > 1e-9:
+            raise PlanFileError(source, f"{where}: its times do not match the trajectory's")
+        for T, pose in ((T_samples[2 * n], s.from_pose), (T_samples[2 * n + 1], s.to_pose)):
+            dp, da = pose_error(T, plan.poses[pose].T_base_tool)
+            if dp > 1e-6 or da > 1e-6:
+                raise PlanFileError(
+                    source, f"{where}: the trajectory is {1000 * dp:.3f} mm from pose {pose!r} where the segment says it is there (edited by hand?)"
+                )
+    rate = float(plan.task.control_rate_hz)
+    if abs(tr.dt_s * rate - 1.0) > 1e-9:
+        raise PlanFileError(source, f"trajectory.dt_s {tr.dt_s:g} s is not the task's control period 1/{rate:g} Hz")
 
 
 def load_plan(path: str | os.PathLike[str]) -> Plan:

@@ -120,16 +120,16 @@ def _validate(controller: str, mode: str, faults: Faults, physics_dt_s: float, d
     if mode == "regulate" and controller == "pd":
         raise SimulationConfigError("mode", "regulate runs the seeds' rate or gradient schemes; use -c rate or -c gradient")
     checks = (
-        ("noise_rad", faults.noise_rad, faults.noise_rad >= 0 and faults.noise_rad <= 0.1),
-        ("payload_kg", faults.payload_kg, 0 <= faults.payload_kg <= 50),
-        ("torque_scale", faults.torque_scale, 0 < faults.torque_scale <= 10),
-        ("push_n", faults.push_n, 0 <= faults.push_n <= 10000),
-        ("latency_cycles", faults.latency_cycles, 0 <= faults.latency_cycles <= 50),
-        ("physics_dt_s", physics_dt_s, 0 < physics_dt_s <= dt_s),
+        ("noise_rad", faults.noise_rad, faults.noise_rad >= 0 and faults.noise_rad <= 0.1, "[0, 0.1]"),
+        ("payload_kg", faults.payload_kg, 0 <= faults.payload_kg <= 50, "[0, 50]"),
+        ("torque_scale", faults.torque_scale, 0 < faults.torque_scale <= 10, "(0, 10]"),
+        ("push_n", faults.push_n, 0 <= faults.push_n <= 10000, "[0, 10000]"),
+        ("latency_cycles", faults.latency_cycles, 0 <= faults.latency_cycles <= 50, "[0, 50]"),
+        ("physics_dt_s", physics_dt_s, 0 < physics_dt_s <= dt_s, f"(0, {dt_s:g}]"),
     )
-    for name, value, ok in checks:
+    for name, value, ok, allowed in checks:
         if not (math.isfinite(float(value)) and ok):
-            raise SimulationConfigError(name, f"value {value!r} is out of range")
+            raise SimulationConfigError(name, f"{value!r} is outside {allowed}")
     n_sub = round(dt_s / physics_dt_s)
     if abs(n_sub * physics_dt_s - dt_s) > 1e-9:
         raise SimulationConfigError("physics_dt_s", f"{physics_dt_s} does not divide the control period {dt_s}")
