@@ -21,8 +21,8 @@ Model layout (classic DH, exact):
   ``link6`` (position and orientation).
 - The marker: a sphere ``marker_tip`` of radius r centred at ``T_flange_tool @ [0, 0, -r + p]``,
   i.e. r - p behind the tool point along the tool z axis (the pen's approach direction), so that
-  the sphere's surface stands ``p = MARKER_PROTRUSION_M`` (0.1 mm) beyond the tool point: "tool
-  point at the table height" means the felt tip is pressed by 0.1 mm, as a real marker's
+  the sphere's surface stands ``p = MARKER_PROTRUSION_M`` (0.075 mm) beyond the tool point: "tool
+  point at the table height" means the felt tip is pressed by 0.075 mm, as a real marker's
   compliance lets it. A visual-and-collision shaft ``marker_shaft`` (radius r/2) runs from the
   flange to the sphere centre when the tool offset is non-zero; its end stays clear of the table
   while the tip is pressed in by less than r/2 (2 mm by default).
@@ -81,7 +81,7 @@ DAMPING_NM_S_RAD: tuple[float, ...] = (0.5, 0.5, 0.5, 0.1, 0.1, 0.1)
 MARKER_SOLREF: tuple[float, float] = (0.01, 1.0)
 MARKER_SOLIMP: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
 # robot.MARKER_PROTRUSION_M: a tool point brought exactly to the table presses the tip in by
-# that much, a few N through the servo's stiffness (peak ~9 N on the demo), so a line that ends
+# that much, a few N through the servo's stiffness (peak ~7 N on the demo), so a line that ends
 # on the table marks.
 
 # Joint brakes while protective-stopped: viscous drag this strong stops a UR5 joint within a

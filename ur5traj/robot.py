@@ -223,7 +223,7 @@ UR5: RobotModel = _ur5()
 # and the recordings all use these.
 MARKER_TIP_RADIUS_M = 0.004
 MARKER_SHAFT_RADIUS_M = 0.5 * MARKER_TIP_RADIUS_M
-MARKER_PROTRUSION_M = 0.0001
+MARKER_PROTRUSION_M = 0.000075
 
 BUILTIN_ROBOTS: dict[str, RobotModel] = {"ur5": UR5}
 

@@ -76,8 +76,10 @@ class Monitor:
     # |det J_b| (m^3: three rows of J_b are m/rad) under rate control; along the demo it stays
     # 0.08-0.11, and 1e-4 is reached within ~0.1 deg of the wrist singularity.
     singular_det_jb: float = 1e-4
-    # Regulate mode: the seeds' tolerance on position and orientation for reaching a waypoint.
-    regulate_tol_m: float = 1e-4
+    # Regulate mode: the tolerance on position and orientation for reaching a waypoint (the
+    # seeds' scheme; the value is ours: 0.05 mm, inside the marker's 0.075 mm protrusion, so a
+    # regulated mark still touches the paper).
+    regulate_tol_m: float = 5e-5
     regulate_tol_rad: float = 1e-3
     regulate_leg_timeout_s: float = 60.0
 
