@@ -89,3 +89,21 @@ def test_speed_scale_slows_the_plan():
     ptp_fast = sum(s.duration_s for s in fast.segments if s.kind == "ptp")
     ptp_slow = sum(s.duration_s for s in slow.segments if s.kind == "ptp")
     assert ptp_slow == pytest.approx(2 * ptp_fast, rel=0.02)
+
+
+def test_joint_move_through_the_table_takes_another_branch():
+    """From home, the nearest IK branch for a hover at x = -0.45 m is reached by a joint move that
+    sweeps wrist 2 through the table; the planner must notice, take another feasible branch and
+    say why it left the first one."""
+    from ur5traj.ik import branch_reasons
+    from ur5traj.task import parse_task
+
+    text = open("tasks/place_and_mark.yaml").read()
+    text = text.replace("[-0.65, -0.25, 0.0]", "[-0.45, -0.3, 0.0]").replace("[-0.65, 0.15, 0.0]", "[-0.45, 0.35, 0.0]")
+    plan = build_plan(parse_task(text))
+    hover = plan.poses["start_hover"]
+    assert any("sweeps through the table" in why for _, why in hover.rejected)
+    # and every sample of the plan clears the table (the check the planner made, done again)
+    tr = plan.trajectory
+    _, reasons = branch_reasons(plan.robot, tr.q_rad[::3], tr.q_rad[0], table_z_m=0.0, joint_margin_m=0.0)
+    assert all(r == "" for r in reasons)

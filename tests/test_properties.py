@@ -359,9 +359,9 @@ def _check_plan(plan, waypoints) -> None:  # type: ignore[no-untyped-def]
 def test_the_demo_region_really_plans():
     """The properties below accept a typed refusal; in the demo's own region a refusal is a
     regression, so a grid of it must plan (this keeps those properties from passing vacuously)."""
-    # (x = -0.45 is refused, rightly: from home the joint move to the hover there sweeps wrist 2
-    # through the table; the planner does not yet try another IK branch for it)
-    for sx in (-0.75, -0.65, -0.55):
+    # (at x = -0.45 the nearest branch's joint move from home sweeps wrist 2 through the table;
+    # the planner then takes the next feasible branch, which this grid covers)
+    for sx in (-0.75, -0.65, -0.55, -0.45):
         for sy in (-0.3, 0.0, 0.3):
             text = TASK_YAML.format(sx=sx, sy=sy, syaw=90.0, tx=sx, ty=0.05 - sy, tyaw=90.0,
                                     scale=1.0)

@@ -254,11 +254,49 @@ def resolve_poses(task, robot: RobotModel, moves: tuple) -> dict[str, NamedPose]
     return out
 
 
+def _ptp_clear_of_table(task, robot: RobotModel, moves: tuple, q: F64, target: NamedPose,  # type: ignore[no-untyped-def,type-arg]
+                        limits: JointLimits, dt: float, t0: float, name: str, *,
+                        first_visit: bool):
+    """The joint move to ``target`` and the target it ends at. When the move would sweep the arm
+    through the table and the target is a Cartesian pose reached here for the first time, the
+    other feasible IK branches are tried, nearest first (for a pose a line leaves, only branches
+    on which the line's end is feasible too)."""
+    from ur5traj.errors import PlanningError
+    from ur5traj.ik import branch_reasons, solve_branches
+    from ur5traj.ptp import plan_ptp
+
+    s = plan_ptp(q, target.q_rad, limits, dt, name=name)
+    try:
+        _check_configurations(robot, s.q_rad, t0, dt, task.table_z_m, name, "ptp")
+        return s, target
+    except PlanningError as first_error:
+        if not first_visit or target.branch < 0:
+            raise
+        shifted, here = branch_reasons(robot, solve_branches(robot, target.T_base_tool), q,
+                                       table_z_m=task.table_z_m)
+        nxt = _uses_lin_from(moves, target.name)
+        there = ("",) * 8
+        if nxt is not None and nxt in task.poses and task.poses[nxt].T_base_tool is not None:
+            _, there = branch_reasons(robot, solve_branches(robot, task.poses[nxt].T_base_tool), q,
+                                      table_z_m=task.table_z_m)
+        order = sorted((b for b in range(8) if b != target.branch and not here[b] and not there[b]),
+                       key=lambda b: float(np.linalg.norm(shifted[b] - q)))
+        for b in order:
+            alt = plan_ptp(q, shifted[b], limits, dt, name=name)
+            try:
+                _check_configurations(robot, alt.q_rad, t0, dt, task.table_z_m, name, "ptp")
+            except PlanningError:
+                continue
+            why = f"its joint move from the previous waypoint sweeps through the table ({first_error.why})"
+            rejected = tuple(sorted({**dict(target.rejected), target.branch: why}.items()))
+            return alt, NamedPose(target.name, shifted[b].copy(), target.T_base_tool, b, rejected)
+        raise
+
+
 def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
     """Plan the task: waypoint IK, ruckig joint moves, toppra lines, one sampled trajectory."""
     from ur5traj.kinematics import fk
     from ur5traj.lin import plan_lin
-    from ur5traj.ptp import plan_ptp
     from ur5traj.sequence import build_sequence
 
     robot = task.robot()
@@ -275,11 +313,14 @@ def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
     for m in moves:
         target = poses[m.to_pose]
         if m.kind == "ptp":
-            s = plan_ptp(q, target.q_rad, limits, dt, name=m.name)
+            s, target = _ptp_clear_of_table(task, robot, moves, q, target, limits, dt, t0, m.name,
+                                            first_visit=m.to_pose not in arrived)
+            poses[m.to_pose] = target
         else:
             T_a = fk(robot, q)
             s = plan_lin(robot, T_a, target.T_base_tool, q, limits, dt,
                          tool_speed_m_s=task.tool_speed_m_s, name=m.name)
+            _check_configurations(robot, s.q_rad, t0, dt, task.table_z_m, m.name, m.kind)
         skip = 1 if segments else 0
         t_parts.append(s.t_s[skip:] + t0)
         q_parts.append(s.q_rad[skip:])
@@ -289,7 +330,6 @@ def build_plan(task) -> Plan:  # type: ignore[no-untyped-def]
         i1 = i0 + n - 1
         t1 = t0 + float(s.t_s[-1])
         branch = target.branch
-        _check_configurations(robot, s.q_rad, t0, dt, task.table_z_m, m.name, m.kind)
         if m.kind == "lin":
             branch = _branch_of(robot, s.q_rad[-1], target.branch)
         if m.to_pose not in arrived:
