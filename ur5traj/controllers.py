@@ -17,6 +17,7 @@ Regulation (``--mode regulate``, no timed plan) is :func:`regulate_step`: the se
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
@@ -227,3 +228,68 @@ def regulate_step(
         dq = dq / over
     dp, da = se3.pose_error(T, T_goal)
     return RegulateStep(q_rad + dq, float(dp), float(da), det)
+
+
+class RegulatorOutput(NamedTuple):
+    setpoint: Setpoint
+    arrived: bool  # the goal was reached: no motion commanded, give the next goal
+    det_jb: float  # det of the body Jacobian at the commanded configuration (m^3)
+
+
+@dataclass
+class Regulator:
+    """The seeds' regulation from waypoint to waypoint (:func:`regulate_step` each cycle), with
+    the commanded speed ramped at the acceleration limit and an arrival rule.
+
+    A goal is reached when the measured tool is within ``tol_m``/``tol_rad`` and the command is
+    still, or once the regulator itself has converged and its command has stayed still for
+    ``dwell_s``: what the arm then really reached is measured and reported, not waited for (a
+    payload's sag would otherwise stall it forever). "Still" is judged on the commanded speed
+    (below ``still_rad_s`` on every joint): the measured speed jitters with encoder noise."""
+
+    robot: RobotModel
+    scheme: str  # "rate" | "gradient"
+    gain_per_s: float
+    dt_s: float
+    max_speed_rad_s: F64
+    max_accel_rad_s2: F64
+    tol_m: float
+    tol_rad: float
+    still_rad_s: float
+    dwell_s: float
+    q_cmd: F64 = dataclasses.field(default_factory=lambda: np.zeros(6))
+    qd_cmd: F64 = dataclasses.field(default_factory=lambda: np.zeros(6))
+    _still_since: float | None = None
+
+    def reset(self, q_rad: F64) -> None:
+        self.q_cmd = np.array(q_rad, dtype=np.float64)
+        self.qd_cmd = np.zeros(6)
+        self._still_since = None
+
+    def step(self, T_goal: F64, T_measured: F64, t_s: float) -> RegulatorOutput:
+        st = regulate_step(self.robot, self.q_cmd, T_goal, scheme=self.scheme,
+                           gain_per_s=self.gain_per_s, dt_s=self.dt_s,
+                           max_speed_rad_s=self.max_speed_rad_s,
+                           max_accel_rad_s2=self.max_accel_rad_s2)
+        still = float(np.max(np.abs(self.qd_cmd))) < self.still_rad_s
+        converged = st.position_error_m < self.tol_m and st.orientation_error_rad < self.tol_rad
+        if not (still and converged):
+            self._still_since = None
+        elif self._still_since is None:
+            self._still_since = t_s
+        dp, da = se3.pose_error(T_measured, T_goal)
+        if still and ((dp < self.tol_m and da < self.tol_rad) or (
+                self._still_since is not None and t_s - self._still_since >= self.dwell_s)):
+            self._still_since = None
+            z = np.zeros(6)
+            return RegulatorOutput(Setpoint(self.q_cmd.copy(), z, z, False), True, st.det_jb)
+        # Ramp the commanded speed at the acceleration limit (the law itself starts at speed),
+        # scaling the change of all joints by one factor so the motion keeps its direction (a
+        # per-joint clip would bend the tool off its path).
+        dv = (st.q_next_rad - self.q_cmd) / self.dt_s - self.qd_cmd
+        worst = float(np.max(np.abs(dv) / (self.max_accel_rad_s2 * self.dt_s)))
+        qd = self.qd_cmd + (dv / worst if worst > 1.0 else dv)
+        sp = Setpoint(self.q_cmd.copy(), qd, (qd - self.qd_cmd) / self.dt_s, False)
+        self.q_cmd = self.q_cmd + qd * self.dt_s
+        self.qd_cmd = qd
+        return RegulatorOutput(sp, False, st.det_jb)

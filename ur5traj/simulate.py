@@ -24,8 +24,8 @@ from ur5traj.controllers import (
     CONTROLLERS,
     Reference,
     Setpoint,
+    Regulator,
     make_controller,
-    regulate_step,
     twist_feedforward,
 )
 from ur5traj.errors import Ur5TrajError
@@ -40,9 +40,9 @@ F64 = NDArray[np.float64]
 # commanded speed stays within this fraction of the plan's joint speed limits.
 REGULATE_GAIN_PER_S = {"rate": 5.0, "gradient": 20.0}
 REGULATE_SPEED_FRACTION = 0.95
-# A joint speed below this (rad/s, ~1 deg/s) on every joint counts as still at a waypoint; a
-# converged regulator whose arm stays still this long (s) has arrived even if a fault keeps the
-# measured tool outside the tolerance.
+# A commanded joint speed below this (rad/s, ~1 deg/s) on every joint counts as still at a
+# waypoint; a converged regulator still this long (s) has arrived even if a fault keeps the
+# measured tool outside the tolerance (see controllers.Regulator).
 SETTLED_RAD_S = 0.02
 SETTLED_DWELL_S = 0.2
 
@@ -216,16 +216,16 @@ def simulate(
     push_dir = push_dir / np.linalg.norm(push_dir)
     last_seg = -1
 
-    # regulate-mode state
+    # regulate-mode state: the plan's (scaled) limits, with a margin on speed
     leg = 0
     leg_t0 = 0.0
-    q_reg = tr.q_rad[0].copy()
-    reg_qd = np.zeros(6)
-    still_since: float | None = None
-    # Regulation uses the plan's (scaled) limits, with a margin on speed.
-    reg_vmax = plan.limits.velocity_rad_s * REGULATE_SPEED_FRACTION
-    reg_amax = plan.limits.acceleration_rad_s2
-    reg_gain = gain_per_s if gain_per_s is not None else REGULATE_GAIN_PER_S.get(controller, 1.0)
+    regulator = Regulator(
+        robot, controller,
+        gain_per_s if gain_per_s is not None else REGULATE_GAIN_PER_S.get(controller, 1.0),
+        dt, plan.limits.velocity_rad_s * REGULATE_SPEED_FRACTION, plan.limits.acceleration_rad_s2,
+        monitor.regulate_tol_m, monitor.regulate_tol_rad, SETTLED_RAD_S, SETTLED_DWELL_S,
+    )
+    regulator.reset(tr.q_rad[0])
     # The regulator's speed cap scales with the acceleration limit, i.e. with speed_scale^2.
     leg_timeout_s = monitor.regulate_leg_timeout_s / max(float(task.speed_scale), 0.05) ** 2
 
@@ -301,25 +301,8 @@ def simulate(
                 ref_now = ref._replace(T_base_tool=T_ref)
                 sp = ctrl.command(ref_now, q_meas, dt)
         else:
-            step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
-                                 dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
-            # A waypoint is reached when the measured tool is within the seeds' tolerance and
-            # the arm is still, or, failing that, once the regulator itself has converged and the
-            # arm has stayed still for SETTLED_DWELL_S: what the arm then really reached is
-            # measured and reported, not waited for (a payload's sag would stall it forever).
-            dp_meas, da_meas = se3.pose_error(buf.T[-1], T_ref)
-            # "still" is judged on the regulator's own commanded speed: the measured speed
-            # jitters with encoder noise and would never settle under a threshold
-            still = float(np.max(np.abs(reg_qd))) < SETTLED_RAD_S
-            converged = (step.position_error_m < monitor.regulate_tol_m
-                         and step.orientation_error_rad < monitor.regulate_tol_rad)
-            still_since = still_since if (still and converged) else None
-            if still and converged and still_since is None:
-                still_since = t_k
-            arrived = still and ((dp_meas < monitor.regulate_tol_m and da_meas < monitor.regulate_tol_rad)
-                                 or (still_since is not None and t_k - still_since >= SETTLED_DWELL_S))
-            if arrived:
-                still_since = None
+            out = regulator.step(T_ref, buf.T[-1], t_k)
+            if out.arrived:
                 leg += 1
                 leg_t0 = t_k
                 if leg >= len(legs):
@@ -327,26 +310,17 @@ def simulate(
                 T_ref = plan.poses[legs[leg].to_pose].T_base_tool
                 events.append(Event(t_k, "segment", f"{segment_names[leg]} starts"))
                 last_seg = leg
-                step = regulate_step(robot, q_reg, T_ref, scheme=controller, gain_per_s=reg_gain,
-                                     dt_s=dt, max_speed_rad_s=reg_vmax, max_accel_rad_s2=reg_amax)
+                out = regulator.step(T_ref, buf.T[-1], t_k)
             if t_k - leg_t0 > leg_timeout_s:
                 stop = StopInfo(t_k, "regulate_timeout",
                                 f"{segment_names[leg]} not reached within {leg_timeout_s:.0f} s", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
-            if controller == "rate" and abs(step.det_jb) < monitor.singular_det_jb:
-                stop = StopInfo(t_k, "singularity", f"det(J_b) = {step.det_jb:.2e}: too close to a singularity", q_true)
+            if controller == "rate" and abs(out.det_jb) < monitor.singular_det_jb:
+                stop = StopInfo(t_k, "singularity", f"det(J_b) = {out.det_jb:.2e}: too close to a singularity", q_true)
                 events.append(Event(t_k, "stop", f"protective stop: {stop.detail}"))
                 break
-            # Ramp the commanded speed at the acceleration limit (the law itself starts at
-            # speed), scaling the change of all joints by one factor so the motion keeps its
-            # direction (a per-joint clip would bend the tool off its path).
-            dv = (step.q_next_rad - q_reg) / dt - reg_qd
-            worst = float(np.max(np.abs(dv) / (reg_amax * dt)))
-            qd_c = reg_qd + (dv / worst if worst > 1.0 else dv)
-            sp = Setpoint(q_reg.copy(), qd_c, (qd_c - reg_qd) / dt, False)
-            q_reg = q_reg + qd_c * dt
-            reg_qd = qd_c
+            sp = out.setpoint
         pending.append(sp)
         applied = pending.popleft()
         # ---------------------------------------------------------- physics
