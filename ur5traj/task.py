@@ -13,7 +13,6 @@ every key present) read back by :func:`task_from_dict`.
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 import re
@@ -21,7 +20,7 @@ import types
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Union, cast, get_args, get_origin
+from typing import Annotated, Any, ClassVar, cast
 
 import numpy as np
 import yaml
@@ -41,6 +40,10 @@ from ur5traj.errors import TaskError
 from ur5traj.kinematics import fk
 from ur5traj.robot import BUILTIN_ROBOTS, RobotModel, builtin_robot, frozen_array
 from ur5traj.sequence import build_sequence
+from ur5traj.taskmessages import describe as _describe
+from ur5traj.taskmessages import one_line as _one_line
+from ur5traj.taskmessages import short as _short
+from ur5traj.taskmessages import translate as _translate
 
 F64 = NDArray[np.float64]
 
@@ -197,6 +200,8 @@ Fraction = Annotated[float, Field(gt=0.0, le=1.0)]
 TaskName = Annotated[
     str, StringConstraints(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
 ]
+
+
 
 _RANGES = {
     "hover_m": f"must be > 0 and <= {MAX_HOVER_M} m",
@@ -428,167 +433,6 @@ def _transform(
     return se3.make_T(R, xyz_m if xyz_m is not None else [0.0, 0.0, 0.0])
 
 
-# ----------------------------------------------------------------------------- error messages
-
-
-def _short(s: str, n: int = 48) -> str:
-    return s if len(s) <= n else s[: n - 3] + "..."
-
-
-def _describe(v: Any) -> str:
-    """A short one-line description of an offending input value."""
-    if v is None:
-        return "nothing"
-    if isinstance(v, bool):
-        return f"{str(v).lower()} (a yes/no value)"
-    if isinstance(v, (int, float)):
-        return _short(repr(v))
-    if isinstance(v, str):
-        return f"text {_short(repr(v))}"
-    if isinstance(v, dict):
-        return "a mapping" if v else "an empty mapping"
-    if isinstance(v, list):
-        return f"a list of {len(v)}" if v else "an empty list"
-    return f"a {type(v).__name__} {_short(repr(v))}"
-
-
-def _unwrap(tp: Any) -> Any:
-    """Strip ``Annotated`` and ``Optional`` from a type."""
-    while True:
-        origin = get_origin(tp)
-        if origin is Annotated:
-            tp = get_args(tp)[0]
-            continue
-        if origin is Union or origin is types.UnionType:
-            args = [a for a in get_args(tp) if a is not type(None)]
-            if len(args) == 1:
-                tp = args[0]
-                continue
-        return tp
-
-
-def _type_at(root: type[BaseModel], loc: tuple[Any, ...]) -> Any:
-    """The schema type at a pydantic error location (None if it cannot be followed)."""
-    tp: Any = root
-    for part in loc:
-        tp = _unwrap(tp)
-        if isinstance(tp, type) and issubclass(tp, BaseModel):
-            field = tp.model_fields.get(part) if isinstance(part, str) else None
-            if field is None:
-                return None
-            tp = field.annotation
-        elif get_origin(tp) in (list, dict):
-            tp = get_args(tp)[-1]
-        else:
-            return None
-    return _unwrap(tp)
-
-
-def _dotted(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int) and not isinstance(part, bool):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _unknown_key(root: type[BaseModel], loc: tuple[Any, ...]) -> str:
-    key = loc[-1]
-    parent = _type_at(root, loc[:-1])
-    is_model = isinstance(parent, type) and issubclass(parent, BaseModel)
-    known = list(parent.model_fields) if is_model else []
-    msg = f"unknown key {_short(repr(key))}"
-    if isinstance(key, str):
-        with_unit = [k for k in known if k.startswith(key + "_")]
-        if with_unit:
-            return f"{msg}: write {' or '.join(with_unit)} (the unit is part of the key)"
-        close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-        if close:
-            return f"{msg} (did you mean {close[0]!r}?)"
-    if known:
-        return f"{msg}; known keys: {', '.join(known)}"
-    return msg
-
-
-def _translate(root: type[BaseModel], err: Any) -> TaskError:
-    """One pydantic error -> TaskError with a dotted path and a human message."""
-    loc = tuple(err.get("loc", ()))
-    kind = err.get("type", "")
-    value = err.get("input")
-    ctx = err.get("ctx") or {}
-    last = loc[-1] if loc else ""
-    if last == "[key]":
-        if kind == "string_pattern_mismatch":
-            msg = (
-                f"name {_short(repr(value))} must start with a letter and use only letters, "
-                "digits and _ (at most 64)"
-            )
-        else:
-            msg = f"names must be text, got {_describe(value)}"
-        return TaskError(_dotted(loc[:-2]), msg)
-    if kind == "missing":
-        return TaskError(_dotted(loc[:-1]), f"missing required key {_short(repr(last))}")
-    if kind == "extra_forbidden":
-        return TaskError(_dotted(loc[:-1]), _unknown_key(root, loc))
-    item = ""
-    in_numbers = len(loc) >= 2 and (loc[-2] in _LENGTHS or str(loc[-2]).startswith("T_"))
-    if in_numbers and isinstance(last, int):
-        item = f" (item {last + 1})"  # a bad number is reported at its list: poses.start.xyz_m
-        loc, last = loc[:-1], loc[-2]
-    path = _dotted(loc)
-    if kind == "finite_number":
-        msg = f"must be finite, got {_describe(value)}{item}"
-    elif kind in ("float_type", "float_parsing", "int_type", "int_parsing"):
-        msg = f"expected a number, got {_describe(value)}{item}"
-    elif kind in ("too_short", "too_long"):
-        n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
-        noun = "rows" if str(last).startswith("T_") else "numbers"
-        msg = f"expected {n} {noun}, got {ctx.get('actual_length', '?')}"
-    elif kind == "list_type":
-        if last in _LENGTHS:
-            msg = f"expected a list of {_LENGTHS[last]} numbers, got {_describe(value)}"
-        elif str(last).startswith("T_") or isinstance(last, int):
-            msg = f"expected a 4x4 matrix (4 lists of 4 numbers), got {_describe(value)}"
-        elif last == "sequence":
-            msg = f"expected {PLACE_AND_MARK!r} or a list of steps, got {_describe(value)}"
-        else:
-            msg = f"expected a list, got {_describe(value)}"
-    elif kind in ("string_type", "string_pattern_mismatch", "string_too_short", "string_too_long"):
-        if kind == "string_type":
-            msg = f"expected text, got {_describe(value)}"
-        elif loc and loc[0] == "name":
-            msg = "must be non-empty, one line, at most 200 characters"
-        else:
-            msg = (
-                f"{_short(repr(value))} is not a pose name (a letter, then letters, digits, _)"
-            )
-    elif kind in ("model_type", "dict_type", "model_attributes_type"):
-        tp = _type_at(root, loc)
-        what = _WHAT.get(str(last)) or getattr(tp, "what", "a mapping")
-        msg = f"expected {what}, got {_describe(value)}"
-    elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        rng = _RANGES.get(str(last))
-        if rng is None:
-            op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(kind, "<=")
-            bound = next(iter(ctx.values()), "?")
-            rng = f"must be {op} {bound}"
-        msg = f"{rng}, got {_describe(value)}"
-    elif kind == "value_error":
-        msg = str(ctx.get("error", err.get("msg", "invalid value")))
-    elif kind == "recursion_loop":
-        msg = "the document refers to itself (a recursive YAML alias)"
-    else:
-        text = str(err.get("msg", "invalid value"))
-        msg = text[:1].lower() + text[1:]
-    return TaskError(path, _one_line(msg))
-
-
-def _one_line(s: str) -> str:
-    return " ".join(s.split())
-
-
 # ----------------------------------------------------------------------------- YAML
 
 
@@ -661,7 +505,8 @@ def _validate(root: type[BaseModel], doc: Any) -> Any:
         return root.model_validate(doc)
     except ValidationError as e:
         errors = e.errors(include_url=False)
-        raise _translate(root, errors[0] if errors else {}) from None
+        raise _translate(root, errors[0] if errors else {}, lengths=_LENGTHS, ranges=_RANGES,
+                         what=_WHAT) from None
 
 
 def _derivable(poses: Mapping[str, Any], gesture: Gesture | None) -> list[str]:
