@@ -72,7 +72,7 @@ def test_plan_prints_table_and_writes_files(tmp_path):
     assert "home->start_hover" in r.output and "cycle time:" in r.output
     assert (tmp_path / "o" / "plan.json").exists() and (tmp_path / "o" / "plan.rrd").exists()
     r = CliRunner().invoke(main, ["plan", DEMO, "-o", str(tmp_path / "j"), "--json", "--no-record"])
-    data = json.loads(r.output)
+    data = json.loads(r.stdout)
     assert len(data["segments"]) == 10 and not (tmp_path / "j" / "plan.rrd").exists()
     for seg in data["segments"]:
         assert 0 < seg["peak_joint_speed_pct"] <= 100.0 + 1e-6
@@ -137,7 +137,7 @@ def test_execute_pd_writes_outputs(plan_json, tmp_path):
     out = tmp_path / "run"
     r = CliRunner().invoke(main, ["execute", str(plan_json), "-o", str(out), "--json"])
     assert r.exit_code == 0, r.output
-    summary = json.loads(r.output)
+    summary = json.loads(r.stdout)
     assert summary == json.loads((out / "summary.json").read_text())
     assert summary["completed"] and summary["stop_reason"] is None
     assert (out / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -168,7 +168,10 @@ def test_sigint_leaves_complete_outputs(plan_json, tmp_path):
          "--mode", "regulate", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
-    time.sleep(2.5)
+    # wait until the simulation runs (its status line), whatever the machine's load
+    assert proc.stderr is not None
+    assert "simulating" in proc.stderr.readline()
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
@@ -193,7 +196,7 @@ def test_help_is_fast_to_import():
 def test_compare_runs_every_controller(plan_json):
     r = CliRunner().invoke(main, ["compare", str(plan_json), "--no-regulate", "--json"])
     assert r.exit_code == 0, r.output
-    data = json.loads(r.output)
+    data = json.loads(r.stdout)
     assert [(x["controller"], x["mode"]) for x in data["runs"]] == [
         ("pd", "track"), ("rate", "track"), ("gradient", "track")]
     for x in data["runs"]:

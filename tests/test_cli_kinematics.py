@@ -17,7 +17,7 @@ def test_fk_table_and_json():
     assert "rpy_deg = 180.000 0.000 90.000" in r.output
     r = CliRunner().invoke(main, ["fk", "--joints-deg", "10", "-80", "70", "-90", "-90", "5",
                                   "--tool-xyz-m", "0", "0", "0.1", "--json"])
-    data = json.loads(r.output)
+    data = json.loads(r.stdout)
     robot = UR5.with_tool(se3.make_T(np.eye(3), [0, 0, 0.1]))
     assert np.allclose(data["T_base_tool"], fk(robot, np.radians([10, -80, 70, -90, -90, 5])), atol=1e-12)
 
@@ -27,7 +27,7 @@ def test_ik_json_branches_reproduce_pose_and_choice_is_feasible():
             "--tool-xyz-m", "0", "0", "0.1", "--table-z-m", "0", "--json"]
     r = CliRunner().invoke(main, args)
     assert r.exit_code == 0, r.output
-    data = json.loads(r.output)
+    data = json.loads(r.stdout)
     robot = UR5.with_tool(se3.make_T(np.eye(3), [0, 0, 0.1]))
     T = se3.make_T(se3.rpy_to_R([np.pi, 0, 0]), [-0.5, -0.2, 0.05])
     assert len(data["branches"]) == 8

@@ -416,6 +416,8 @@ def execute(plan_file: str, controller: str, mode: str, out_dir: str, noise_rad:
         stop_flag["set"] = True
 
     previous = signal.signal(signal.SIGINT, on_sigint)
+    click.echo(f"simulating {plan_file} under {controller} ({mode}); Ctrl-C stops it and keeps "
+               "what ran", err=True)
     bar = _Progress(f"{controller}/{mode}")
     try:
         run = simulate(p, controller=controller, mode=mode, faults=faults, seed=seed,
