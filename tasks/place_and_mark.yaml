@@ -29,7 +29,7 @@ poses:
   # Both, and the hover points 0.10 m above them, are reached on home's IK branch
   # (shoulder S+, wrist W-, elbow E+) all along the vertical lines between them. Closer to the
   # base (x = -0.45, say) the pen-down pose on the table needs joint 4 beyond 135 deg on that
-  # branch, and the IK would pick another wrist branch for the line down: keep x <= -0.6.
+  # branch, and the planner takes the wrist-up branch instead (the wrist turns over on the way).
   start:  {xyz_m: [-0.65, -0.25, 0.0], rpy_deg: [180, 0, 90]}
   target: {xyz_m: [-0.65, 0.15, 0.0], rpy_deg: [180, 0, 90]}
 

@@ -54,7 +54,9 @@ def test_bad_task_exit_2_one_line_nothing_written(path, out_dir):
     r = CliRunner().invoke(main, ["plan", str(path), "-o", str(out_dir)])
     assert r.exit_code == 2, r.output
     line = _one_clean_line(r.stderr)
-    assert _expected(path) in line
+    # the message after the file's own name (which may contain the fragment too)
+    message = line.split(f"{path}: ", 1)[-1]
+    assert _expected(path) in message, line
     assert _snapshot(out_dir) == before
 
 
@@ -108,7 +110,7 @@ def _corrupt(plan_json: Path, tmp_path: Path, kind: str) -> Path:
 
 
 @pytest.mark.parametrize("kind,fragment", [
-    ("truncated", "not valid JSON"), ("format", "format"), ("version", "version 7"),
+    ("truncated", "not valid JSON"), ("format", "format is 'moveit-plan'"), ("version", "version 7"),
     ("limits", "joint 1 velocity limit"), ("not_object", "expected a JSON object"),
 ])
 def test_bad_plan_exit_2(plan_json, tmp_path, out_dir, kind, fragment):
@@ -158,7 +160,7 @@ def test_execute_protective_stop_exit_3_and_readable_recording(plan_json, tmp_pa
 
 
 def test_sigint_leaves_complete_outputs(plan_json, tmp_path):
-    """Ctrl-C during a long run (gradient regulation takes about a minute of simulated time)."""
+    """Ctrl-C during a long run (gradient regulation takes about two minutes of simulated time)."""
     from rerun.chunk import RrdReader
 
     out = tmp_path / "int"

@@ -77,6 +77,11 @@ def test_regulate_converges_within_its_speed_and_accel_caps():
             st = regulate_step(PEN, q, T_goal, scheme=scheme, gain_per_s=gain, dt_s=0.008,
                                max_speed_rad_s=vmax, max_accel_rad_s2=amax)
             assert np.all(np.abs(st.q_next_rad - q) <= vmax * 0.008 + 1e-12)
+            # and never faster than the P law can brake from within the acceleration limit
+            Jb = jacobian_body(PEN, q)
+            w2 = np.array([1, 1, 1, 0.3, 0.3, 0.3]) ** 2
+            k_eff = gain if scheme == "rate" else gain * np.linalg.eigvalsh(Jb.T @ (w2[:, None] * Jb))[-1]
+            assert np.all(np.abs(st.q_next_rad - q) / 0.008 <= amax / k_eff + 1e-9)
             q = st.q_next_rad
             if st.position_error_m < 1e-4 and st.orientation_error_rad < 1e-3:
                 break

@@ -99,7 +99,7 @@ def tol_payload(kg: float) -> Callable[[Budget, str], float]:
     acceleration), and the servo stiffness alone resists them: static deflection
     |C e_z| m g + |C| m a. A load that appears at once on a second-order loop overshoots to at
     most twice its static deflection. (3 kg: 4.3 mm on top of BASE; measured 1.5 mm for pd,
-    0.9 mm for rate, the pen touching the table all the same for gradient.)"""
+    0.9 mm for rate; gradient rings and presses the pen past UR's 150 N tool force limit.)"""
 
     def tol(b: Budget, c: str) -> float:
         static = kg * (b.compliance_down_m_per_n * GRAVITY_M_S2
@@ -153,10 +153,12 @@ def tol_base(b: Budget, c: str) -> float:
 # ----------------------------------------------------------------------------- the cases
 
 NONE: frozenset[str] = frozenset()  # must complete
-SAG = frozenset({"table_collision", "tracking_error", "torque_saturated"})
-NOISY = frozenset({"torque_saturated", "table_collision", "tracking_error"})
+# a sagging or shaking arm drives the pen into the table: UR's 150 N tool force limit trips
+SAG = frozenset({"table_collision", "tracking_error", "torque_saturated", "tool_force_limit"})
+NOISY = frozenset({"torque_saturated", "table_collision", "tracking_error", "tool_force_limit"})
 DELAY_UNSTABLE = frozenset({"tracking_error", "joint_speed_limit", "torque_saturated"})
-IMPACT = frozenset({"joint_speed_limit", "tracking_error", "torque_saturated", "table_collision"})
+IMPACT = frozenset({"joint_speed_limit", "tracking_error", "torque_saturated", "table_collision",
+                    "tool_force_limit"})
 
 
 @dataclass(frozen=True)

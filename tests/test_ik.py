@@ -170,16 +170,24 @@ def test_choose_rejects_wrist_on_upper_arm():
     assert relaxed[b] == ""
 
 
-def test_choose_rejects_branches_below_table_with_heights():
-    T = se3.make_T(se3.rpy_to_R([np.pi, 0, 0]), [-0.5, -0.2, 0.0])
-    branches = ik.solve_analytic(PEN, T)
-    shifted, reasons = ik.branch_reasons(PEN, branches, HOME, table_z_m=0.0)
-    F = fk_frames(PEN, np.nan_to_num(branches))
-    for b, r in enumerate(reasons):
-        if r.startswith("joint") and "origin" in r:
-            j = int(r.split()[1])
-            z_mm = 1000 * F[b, j - 1, 2, 3]
-            assert f"origin {z_mm:.0f} mm" in r and z_mm < 50
+def test_choose_rejects_joint_origins_too_close_to_the_table(rng):
+    """The 50 mm margin on the origins of joints 3..6: with the table 45 mm below a configuration's
+    lowest such origin (and clear of every housing), that branch is rejected naming the joint
+    and the height; with the margin at 40 mm it is feasible."""
+    checked = 0
+    for q in rng.uniform(-np.pi, np.pi, (400, 6)):
+        F = fk_frames(PEN, q)
+        z = F[2:6, 2, 3]
+        j = int(np.argmin(z))
+        table = float(z[j]) - 0.045
+        _, reasons = ik.branch_reasons(PEN, q[None], q, table_z_m=table)
+        if "origin" not in reasons[0]:
+            continue  # something else is rejected first (a housing, joint 4, the tool)
+        assert reasons[0] == f"joint {j + 3} origin 45 mm above the table, needs 50 mm"
+        _, relaxed = ik.branch_reasons(PEN, q[None], q, table_z_m=table, joint_margin_m=0.04)
+        assert relaxed[0] == ""
+        checked += 1
+    assert checked >= 5
 
 
 def test_choose_raises_when_pose_below_table():

@@ -52,7 +52,7 @@ def _write(tmp_path, d):
 
 def test_refuses_other_format_version_and_truncation(plan, tmp_path):
     d = plan_to_dict(plan)
-    with pytest.raises(PlanFileError, match="format"):
+    with pytest.raises(PlanFileError, match="format is 'something'"):
         load_plan(_write(tmp_path, {**d, "format": "something"}))
     with pytest.raises(PlanFileError, match="version 2"):
         load_plan(_write(tmp_path, {**d, "version": 2}))

@@ -72,7 +72,7 @@ def test_regulate_mode_completes_for_rate_and_gradient(demo):
         run = simulate(demo, controller=c, mode="regulate")
         assert run.completed, (c, run.stop)
         s = summarize(demo, run)
-        # every waypoint reached: the regulator converges to the seeds' 0.1 mm on its command;
+        # every waypoint reached: the regulator converges to 0.05 mm on its command;
         # the measured arm ends within 0.25 mm (servo error, the pen pressing on the table)
         assert max(x.final_position_error_m for x in s.segments) <= 2.5e-4
         assert len(s.segments) == len(demo.segments)
@@ -118,3 +118,58 @@ def test_interrupt_keeps_what_ran(demo):
     run = simulate(demo, should_stop=stop_after_100)
     assert run.interrupted and not run.completed and run.stop is None
     assert len(run) == 101
+
+
+# ------------------------------------------------------------- every protective stop, forced
+
+
+def test_stop_singularity_under_rate(demo):
+    # |det J_b| runs 0.081 .. 0.114 along the demo: a threshold of 0.09 must trip
+    from ur5traj.simulate import Monitor
+
+    run = simulate(demo, controller="rate", monitor=Monitor(singular_det_jb=0.09))
+    assert run.stop is not None and run.stop.reason == "singularity"
+    pd = simulate(demo, controller="pd", monitor=Monitor(singular_det_jb=0.09))
+    assert pd.completed  # the check is the rate controller's
+
+
+def test_stop_tool_force_limit_when_the_table_is_higher_than_planned(demo):
+    import dataclasses
+
+    # 6 mm higher: the position servo presses the pen in with far more than 150 N
+    raised = dataclasses.replace(demo, task=dataclasses.replace(demo.task, table_z_m=0.006))
+    run = simulate(raised)
+    assert run.stop is not None and run.stop.reason == "tool_force_limit"
+    assert run.stop.t_s > demo.segments[2].t_end_s  # as the pen goes down to start
+
+
+def test_stop_table_collision_of_a_link(demo):
+    import dataclasses
+
+    # no marker: the wrist 3 housing is the lowest part, and a table at 0.09 m is in its way
+    bare = dataclasses.replace(demo, robot=demo.robot.with_tool(np.eye(4)),
+                               task=dataclasses.replace(demo.task, table_z_m=0.09))
+    run = simulate(bare)
+    assert run.stop is not None and run.stop.reason == "table_collision"
+    assert "touched the table" in run.stop.detail
+
+
+def test_stop_joint_position_limit(demo):
+    import dataclasses
+
+    lim = demo.robot.limits
+    q1 = demo.trajectory.q_rad[:, 0]
+    pos = lim.position_rad.copy()
+    pos[0] = [q1.min() + 0.01, 2 * np.pi]  # the plan leaves this range
+    robot = demo.robot.with_limits(dataclasses.replace(lim, position_rad=pos))
+    run = simulate(dataclasses.replace(demo, robot=robot))
+    assert run.stop is not None and run.stop.reason == "joint_position_limit"
+    assert "joint 1" in run.stop.detail
+
+
+def test_stop_regulate_timeout(demo):
+    from ur5traj.simulate import Monitor
+
+    run = simulate(demo, controller="gradient", mode="regulate",
+                   monitor=Monitor(regulate_leg_timeout_s=0.3))
+    assert run.stop is not None and run.stop.reason == "regulate_timeout"

@@ -8,8 +8,8 @@ extrapolates ``q + qd tau + qdd tau^2 / 2`` within the cycle, as UR's firmware i
   ``qd = J_b(q_ref)^+ V_ref + J_b(q)^+ K xi``, ``xi = log(T^-1 T_ref)``, damped least squares
   inverses of the body Jacobian, plus a joint-centring term in its nullspace; setpoints are
   integrated from it.
-- :class:`JacobianTranspose`: the seeds' gradient control: the same error through ``J_b^T`` with
-  a gain, plus the plan's joint velocity as feedforward.
+- :class:`JacobianTranspose`: the seeds' gradient control: the same error through ``J_b^T``
+  (weighted, ``K J_b^T W^2 xi``) with a gain, plus the plan's joint velocity as feedforward.
 
 Regulation (``--mode regulate``, no timed plan) is :func:`regulate_step`: the seeds' own
 ``q_{k+1} = q_k - K dt J_b^-1 xi_k`` (or ``J_b^T``) towards one waypoint.
@@ -147,7 +147,7 @@ class ResolvedRate(_Cartesian):
 class JacobianTranspose(_Cartesian):
     """Gradient (Jacobian-transpose) control with the plan's joint velocity as feedforward.
 
-    ``qd = qd_ref + K W J_b^T xi`` (qd_ref: the plan's mean joint velocity over the cycle) with ``W`` weighting rotation errors by ``rot_weight_m``
+    ``qd = qd_ref + K J_b^T W^2 xi`` (qd_ref: the plan's mean joint velocity over the cycle) with ``W`` weighting rotation errors by ``rot_weight_m``
     (m/rad) so that both halves of the twist count in metres."""
 
     name: str = "gradient"
@@ -203,7 +203,7 @@ def regulate_step(
     rot_weight_m: float = 0.3,
 ) -> RegulateStep:
     """One step of the seeds' regulation towards ``T_goal`` from ``q_rad``:
-    ``q_next = q - K dt J_b^-1 xi`` (``rate``) or ``q - K dt J_b^T W xi`` (``gradient``) with
+    ``q_next = q - K dt J_b^-1 xi`` (``rate``) or ``q - K dt J_b^T W^2 xi`` (``gradient``) with
     ``xi = log(T_goal^-1 T)``.
 
     The step is scaled down uniformly so that no joint exceeds its speed limit, nor the speed

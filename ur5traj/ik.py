@@ -678,9 +678,10 @@ def choose(
 ) -> IKChoice:
     """The seeds' branch filter made explicit, then the feasible branch nearest to q_current.
 
-    A branch is feasible when it exists, every joint has a 2*pi-equivalent within its position
-    limits, joint 4 (wrapped) is within ``+-q4_limit_rad``, the tool tip is not below the table
-    and the origins of joints 3 to 6 are at least ``joint_margin_m`` above it. Raises
+    A branch is feasible when it exists, the tool tip is not below the table, every joint has a
+    2*pi-equivalent within its position limits, joint 4 (wrapped) is within ``+-q4_limit_rad``,
+    neither the marker's shaft nor any link housing (the robot's capsules) reaches into the
+    table, and the origins of joints 3 to 6 are at least ``joint_margin_m`` above it. Raises
     :class:`UnreachableError` listing every branch's reason when none is feasible."""
     q_ref = np.asarray(q_current, dtype=np.float64)
     shifted, reasons = branch_reasons(

@@ -3,8 +3,9 @@ monitor that protective-stops the way a UR does, and the RunLog of what happened
 
 Timing: at control sample k (time t_k) the controller reads the measurement (true state plus
 encoder noise) and computes setpoints; they reach the servo ``latency_cycles`` later (one cycle
-by default, as on the real controller) and are held for one cycle, the servo extrapolating
-``q + qd tau + qdd tau^2/2`` at the physics rate. The controller looks ahead by the same
+by default, as on the real controller) and are held for one cycle, the servo extrapolating them
+at the physics rate (``q + qd tau + qdd tau^2/2`` for pd, ``q + qd tau`` for the Cartesian
+controllers, whose qd is already the mean over the cycle). The controller looks ahead by the same
 latency in the plan, so a perfect plant would track with zero error.
 """
 
@@ -52,6 +53,7 @@ STOP_REASONS = (
     "torque_saturated",
     "tracking_error",
     "table_collision",
+    "tool_force_limit",
     "singularity",
     "diverged",
     "regulate_timeout",
@@ -73,6 +75,9 @@ class Monitor:
     tracking_error_m: float = 0.05
     tracking_error_rad: float = 0.2
     tool_penetration_m: float = 0.005  # tool point below the table by more than this
+    # Force at the marker tip above this (N): UR's safety system limits the tool force, 150 N
+    # by default in its normal mode (UR5 user manual, safety configuration).
+    tool_force_limit_n: float = 150.0
     # |det J_b| (m^3: three rows of J_b are m/rad) under rate control; along the demo it stays
     # 0.08-0.11, and 1e-4 is reached within ~0.1 deg of the wrist singularity.
     singular_det_jb: float = 1e-4
@@ -271,6 +276,7 @@ def simulate(
         reason, detail = _check(
             plant, q_true, qd_true, buf.T[-1], T_ref, mode, controller, ctrl, lo, hi, vmax,
             sat_run, sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot, longest_sat,
+            buf.force[-1],
         )
         if reason is not None:
             stop = StopInfo(t_k, reason, detail, q_true)
@@ -387,7 +393,8 @@ def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, pus
 
 
 def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run, sat_steps_max,  # type: ignore[no-untyped-def]
-           monitor: Monitor, table_z: float, q_cmd, robot, longest_sat) -> tuple[str | None, str]:
+           monitor: Monitor, table_z: float, q_cmd, robot, longest_sat,
+           contact_force_n: float) -> tuple[str | None, str]:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         return "diverged", "the simulation produced a non-finite state"
     out = (q < lo) | (q > hi)
@@ -417,6 +424,11 @@ def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run
         return "table_collision", f"{hit} touched the table"
     if T[2, 3] < table_z - monitor.tool_penetration_m:
         return "table_collision", f"tool point {1000 * (table_z - T[2, 3]):.1f} mm below the table"
+    if contact_force_n > monitor.tool_force_limit_n:
+        return "tool_force_limit", (
+            f"the marker presses on the table with {contact_force_n:.0f} N, over the "
+            f"{monitor.tool_force_limit_n:.0f} N tool force limit"
+        )
     if controller == "rate" and mode == "track":
         det = getattr(ctrl, "last_det_jb", float("nan"))
         if math.isfinite(det) and abs(det) < monitor.singular_det_jb:

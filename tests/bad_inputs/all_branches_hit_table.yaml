@@ -1,4 +1,4 @@
-# expect: branch 0
+# expect: branch 7: 
 tool: {xyz_m: [0, 0, 0.10]}
 table_z_m: 0.0
 poses:

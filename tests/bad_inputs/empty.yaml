@@ -1,1 +1,1 @@
-# expect: empty
+# expect: empty task file

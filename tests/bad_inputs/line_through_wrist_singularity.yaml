@@ -1,4 +1,4 @@
-# expect: singularity
+# expect: wrist singularity (q5 = 0)
 # A straight line whose IK has to pass q5 = 0 (the wrist singularity) on the branch it starts on.
 tool: {xyz_m: [0, 0, 0.10]}
 table_z_m: 0.0

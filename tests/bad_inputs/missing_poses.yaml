@@ -1,2 +1,2 @@
-# expect: poses
+# expect: missing required key 'poses'
 table_z_m: 0.0

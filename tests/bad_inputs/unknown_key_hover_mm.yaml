@@ -1,4 +1,4 @@
-# expect: hover_mm
+# expect: unknown key 'hover_mm' (did you mean 'hover_m'?)
 tool: {xyz_m: [0, 0, 0.10]}
 table_z_m: 0.0
 poses:

@@ -1,4 +1,4 @@
-# expect: robot
+# expect: unknown robot 'ur10'
 robot: ur10
 tool: {xyz_m: [0, 0, 0.10]}
 table_z_m: 0.0
