@@ -156,7 +156,8 @@ NONE: frozenset[str] = frozenset()  # must complete
 # a sagging or shaking arm drives the pen into the table: UR's 150 N tool force limit trips
 SAG = frozenset({"table_collision", "tracking_error", "torque_saturated", "tool_force_limit"})
 NOISY = frozenset({"torque_saturated", "table_collision", "tracking_error", "tool_force_limit"})
-DELAY_UNSTABLE = frozenset({"tracking_error", "joint_speed_limit", "torque_saturated"})
+DELAY_UNSTABLE = frozenset({"tracking_error", "joint_speed_limit", "torque_saturated",
+                            "tool_force_limit"})  # an unstable loop may hit the table first
 IMPACT = frozenset({"joint_speed_limit", "tracking_error", "torque_saturated", "table_collision",
                     "tool_force_limit"})
 

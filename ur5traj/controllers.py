@@ -96,6 +96,7 @@ class _Cartesian:
 
     robot: RobotModel
     gain_per_s: float
+    leak_per_s: float = 10.0
     _q_cmd: F64 | None = None
     last_det_jb: float = float("nan")
 
@@ -114,6 +115,12 @@ class _Cartesian:
         if self._q_cmd is None:
             raise RuntimeError(f"{type(self).__name__}.reset(q) must be called before command()")
         q_cmd = self._q_cmd
+        # Leaky integration: the setpoint's deviation from the reference decays at leak_per_s
+        # (10/s), so a constraint the tool cannot pass (the pen drawing on the table) does not
+        # wind it up into an ever harder push (without it, gradient control of the square task
+        # pressed past the 150 N force limit within 3 s); a constant disturbance is still
+        # corrected by the factor K/leak.
+        qd = qd - self.leak_per_s * (q_cmd - ref.q_rad)
         self._q_cmd = q_cmd + qd * dt_s
         # qd is the mean velocity over the cycle: the servo extrapolates linearly to the next
         # integrated setpoint; the plan's acceleration only feeds the inertia feedforward.
