@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -380,15 +379,13 @@ def test_very_short_run(plan: Plan, tmp_path: Path, m: int) -> None:
     assert res.returncode == 0, res.stderr
 
 
-def test_write_time_for_4000_samples(tmp_path: Path) -> None:
+def test_4000_sample_run_has_every_row(tmp_path: Path) -> None:
+    """A long run is sent whole (send_columns): every sample arrives. Its write time is
+    bench/sim.py's business, not a test's."""
     plan = make_plan(n=4000)
     run = make_run(plan, 4000, stop=False)
-    t0 = time.perf_counter()
     record.write_plan_recording(tmp_path / "plan.rrd", plan, table_z_m=0.0)
-    t1 = time.perf_counter()
     record.write_run_recording(tmp_path / "run.rrd", plan, run, table_z_m=0.0)
-    t2 = time.perf_counter()
-    print(f"\nwrite 4000 samples: plan {1e3 * (t1 - t0):.0f} ms, run {1e3 * (t2 - t1):.0f} ms")
     assert read(tmp_path / "run.rrd", "/plot/tool_error_mm").num_rows == 4000
 
 

@@ -93,24 +93,9 @@ class Plan:
 
         return fk(self.robot, self.trajectory.q_rad)
 
-    @functools.cached_property
-    def body_twist_ref(self) -> F64:
-        """Reference body twist ``J_b(q) qd`` at every sample (N, 6), rows [v; w] in the tool frame."""
-        from ur5traj.kinematics import jacobian_body
-
-        J = jacobian_body(self.robot, self.trajectory.q_rad)
-        return np.einsum("nij,nj->ni", J, self.trajectory.qd_rad_s)
-
     @property
     def duration_s(self) -> float:
         return self.trajectory.duration_s
-
-    def segment_at(self, i: int) -> Segment:
-        """The segment sample ``i`` belongs to (the later one at a shared boundary sample)."""
-        for seg in reversed(self.segments):
-            if seg.i_start <= i:
-                return seg
-        return self.segments[0]
 
 
 # ----------------------------------------------------------------------------- build_plan

@@ -94,11 +94,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 
 def save_plan(plan: Plan, path: str | os.PathLike[str]) -> None:
     """Write plan.json atomically (temp file in the same directory, then rename)."""
-    write_text_atomic(path, json.dumps(plan_to_dict(plan), separators=(",", ":")))
-
-
-def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
-    write_bytes_atomic(path, text.encode("utf-8"))
+    write_bytes_atomic(path, json.dumps(plan_to_dict(plan), separators=(",", ":")).encode("utf-8"))
 
 
 def _arr(d: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:

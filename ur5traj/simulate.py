@@ -16,6 +16,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +34,9 @@ from ur5traj.errors import Ur5TrajError
 from ur5traj.kinematics import fk
 from ur5traj.plan import Plan
 from ur5traj.runlog import Event, RunLog, StopInfo
+
+if TYPE_CHECKING:  # mujoco loads with the plant, inside simulate()
+    from ur5traj.plant import CycleInfo
 
 F64 = NDArray[np.float64]
 
@@ -161,11 +165,10 @@ def simulate(
     gain_per_s: float | None = None,
     progress: Callable[[float], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
-    settle_s: float = 0.0,
     brake_s: float = 0.25,
 ) -> RunLog:
     """Run the plan in closed loop. Returns the RunLog (also for a stopped or interrupted run)."""
-    from ur5traj.plant import Plant
+    from ur5traj.plant import CycleInfo, Plant
 
     wall0 = time.perf_counter()
     robot = plan.robot
@@ -197,13 +200,13 @@ def simulate(
         qd_twist_all = (twist_feedforward(robot, tr.q_rad, V_ref_all)
                         if controller == "rate" else np.zeros((len(tr), 6)))
         n_ref = len(tr)
-        n_total = n_ref + int(round(settle_s / dt))
+        n_total = n_ref
         seg_of = np.zeros(n_ref, dtype=np.int64)
         for i, s in enumerate(plan.segments):
             seg_of[s.i_start + (1 if i else 0): s.i_end + 1] = i
         segment_names = tuple(s.name for s in plan.segments)
     else:
-        legs = [s for s in plan.segments]
+        legs = plan.segments
         segment_names = tuple(s.name for s in legs)
         n_total = 0  # open-ended
     buf = _Buffers()
@@ -216,9 +219,6 @@ def simulate(
     hold = Setpoint(tr.q_rad[0].copy(), np.zeros(6), np.zeros(6))
     for _ in range(faults.latency_cycles):
         pending.append(hold)
-    push = faults.push_n > 0
-    push_dir = np.asarray(faults.push_direction, dtype=np.float64)
-    push_dir = push_dir / np.linalg.norm(push_dir)
     last_seg = -1
 
     # regulate-mode state: the plan's (scaled) limits, with a margin on speed
@@ -235,22 +235,21 @@ def simulate(
     leg_timeout_s = monitor.regulate_leg_timeout_s / max(float(task.speed_scale), 0.05) ** 2
 
     k = 0
-    tau = np.zeros(6)
-    sat_cycle = np.zeros(6, dtype=bool)
-    contact = (False, 0.0, np.full(3, np.nan))
+    cycle = CycleInfo(np.zeros(6), np.zeros(6, dtype=bool), 0.0, np.full(3, np.nan), np.zeros(6), 0, 0)
+    push_fn = _push_schedule(faults)
 
-    def record(k_ref: int, q_ref: F64, T_ref: F64, q_cmd: F64, seg: int) -> None:
+    def record(q_ref: F64, T_ref: F64, q_cmd: F64, seg: int) -> None:
         buf.t.append(k * dt)
         buf.q.append(plant.q)
         buf.qd.append(plant.qd)
         buf.q_ref.append(q_ref)
         buf.q_cmd.append(q_cmd)
-        buf.tau.append(tau.copy())
-        buf.sat.append(sat_cycle.copy())
+        buf.tau.append(cycle.torque_nm.copy())
+        buf.sat.append(cycle.saturated.copy())
         buf.T.append(plant.tool_pose())
         buf.T_ref.append(T_ref)
-        buf.force.append(contact[1])
-        buf.point.append(contact[2])
+        buf.force.append(cycle.contact_force_n)
+        buf.point.append(cycle.contact_point_m)
         buf.seg.append(seg)
 
     while True:
@@ -272,10 +271,10 @@ def simulate(
         # ---------------------------------------------------------- measure, monitor
         q_true = plant.q
         qd_true = plant.qd
-        record(k, q_ref, T_ref, pending[0].q_rad if pending else hold.q_rad, seg)
+        record(q_ref, T_ref, pending[0].q_rad if pending else hold.q_rad, seg)
         reason, detail = _check(
             plant, q_true, qd_true, buf.T[-1], T_ref, mode, controller, ctrl, lo, hi, vmax,
-            sat_run, sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot, longest_sat,
+            sat_steps_max, monitor, table_z, buf.q_cmd[-1], robot, longest_sat,
             buf.force[-1],
         )
         if reason is not None:
@@ -330,8 +329,7 @@ def simulate(
         pending.append(sp)
         applied = pending.popleft()
         # ---------------------------------------------------------- physics
-        tau, sat_cycle, contact = _physics(plant, applied, n_sub, physics_dt_s, sat_run,
-                                           push, push_dir, faults, t_k, rng, longest_sat)
+        cycle = _physics(plant, applied, n_sub, sat_run, push_fn, faults, rng, longest_sat)
         if progress is not None and (k & 63) == 0:
             progress(min(1.0, (k + 1) / n_total) if n_total else leg / max(len(legs), 1))
         k += 1
@@ -341,10 +339,9 @@ def simulate(
         plant.brake()
         plant.clear_external()
         for _ in range(int(round(brake_s / dt))):
-            tau, sat_cycle, contact = _physics(plant, hold, n_sub, physics_dt_s, sat_run,
-                                               False, push_dir, faults, k * dt, rng, longest_sat)
+            cycle = _physics(plant, hold, n_sub, sat_run, None, faults, rng, longest_sat)
             k += 1
-            record(k, buf.q_ref[-1], buf.T_ref[-1], buf.q_cmd[-1], buf.seg[-1])
+            record(buf.q_ref[-1], buf.T_ref[-1], buf.q_cmd[-1], buf.seg[-1])
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0)
@@ -375,24 +372,29 @@ def simulate(
     )
 
 
-def _physics(plant, sp: Setpoint, n_sub: int, h: float, sat_run, push: bool, push_dir, faults: Faults, t_k: float, rng, longest_sat):  # type: ignore[no-untyped-def]
-    """One control cycle of physics: the servo extrapolates the held setpoint."""
-    push_fn: Callable[[float], F64 | None] | None = None
-    if push:
-        f_push = faults.push_n * push_dir
-        t0, t1 = faults.push_at_s, faults.push_at_s + faults.push_duration_s
-        push_fn = lambda t: f_push if t0 <= t < t1 else None  # noqa: E731
+def _push_schedule(faults: Faults) -> Callable[[float], F64 | None] | None:
+    """The external tool force (N, base frame) at time t, or None: the fault's push."""
+    if faults.push_n <= 0:
+        return None
+    d = np.asarray(faults.push_direction, dtype=np.float64)
+    f_push = faults.push_n * d / np.linalg.norm(d)
+    t0, t1 = faults.push_at_s, faults.push_at_s + faults.push_duration_s
+    return lambda t: f_push if t0 <= t < t1 else None
 
+
+def _physics(plant, sp: Setpoint, n_sub: int, sat_run, push_fn, faults: Faults, rng,  # type: ignore[no-untyped-def]
+             longest_sat) -> CycleInfo:
+    """One control cycle of physics: the servo extrapolates the held setpoint."""
     noise = rng.normal(0.0, faults.noise_rad, (n_sub, 6)) if faults.noise_rad > 0 else None
     info = plant.step_cycle(sp.q_rad, sp.qd_rad_s, sp.qdd_rad_s2, n_sub,
                             extrapolate_accel=sp.extrapolate_accel, sat_run=sat_run,
                             push_force_n=push_fn, encoder_noise_rad=noise)
     if info.longest_saturation_steps > longest_sat[0]:
         longest_sat[0], longest_sat[1] = info.longest_saturation_steps, info.longest_saturation_joint
-    return info.torque_nm, info.saturated, (info.contact_force_n > 0.0, info.contact_force_n, info.contact_point_m)
+    return info
 
 
-def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_run, sat_steps_max,  # type: ignore[no-untyped-def]
+def _check(plant, q, qd, T, T_ref, mode, controller, ctrl, lo, hi, vmax, sat_steps_max,  # type: ignore[no-untyped-def]
            monitor: Monitor, table_z: float, q_cmd, robot, longest_sat,
            contact_force_n: float) -> tuple[str | None, str]:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
